@@ -1,0 +1,36 @@
+//! # spherebot-core
+//!
+//! The model and the controllers of a pendulum-driven spherical robot, after
+//! *Uncertainty Estimator-based Sliding Mode Control for a Novel Spherical
+//! Robot with Cable Transmission Mechanism*. `#![no_std]`, no allocation, no
+//! I/O, generic over `f32` and `f64` (see [`Real`]).
+//!
+//! - [`params`]: robot parameters (section 4 preset) and validation;
+//! - [`model`]: one planar subsystem, (5)–(7) and (11)–(13);
+//! - [`projection`]: the projection constraint (14);
+//! - [`plant`]: the coupled 8-state plant (6) + (12).
+//!
+//! ```
+//! use spherebot_core::{Plant, RobotParams};
+//!
+//! let plant = Plant::new(RobotParams::<f64>::section4());
+//! // Pendulum tilted to the equilibrium angle of Ξx = 3.6887 N·m, shell at rest.
+//! let sub = spherebot_core::model::Subsystem::new(&plant.params, 0.094);
+//! let (zeta, clamped) = sub.equilibrium_angle(3.6887);
+//! assert!(!clamped);
+//! let x = [0.0, 0.0, zeta, 0.0, 0.0, 0.0, 0.0, 0.0];
+//! let xdot = plant.derivative(&x, [3.6887, 0.0], [3.6887, 0.0]);
+//! assert!(xdot.iter().all(|v| v.abs() < 1e-12));
+//! ```
+#![no_std]
+#![deny(missing_docs)]
+
+pub mod model;
+pub mod params;
+pub mod plant;
+pub mod projection;
+pub mod real;
+
+pub use params::{ParamError, Problem, RobotParams};
+pub use plant::{CoupledTerms, Plant, State, STATES};
+pub use real::Real;

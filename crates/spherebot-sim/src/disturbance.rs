@@ -1,0 +1,132 @@
+//! Disturbance schedules: Ξx(t), Ξy(t) as piecewise-linear breakpoints.
+
+/// A piecewise-linear function of time through breakpoints (t, value), held
+/// constant before the first and after the last breakpoint.
+///
+/// Section 4's rolling friction Ξy (ERRATA item 8) is
+/// `[[0, 0.5], [6, 0.5], [7, 1.5], [13, 1.5], [14, 0.5]]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
+    points: Vec<(f64, f64)>,
+}
+
+/// Why a list of breakpoints is not a schedule.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScheduleError {
+    /// No breakpoints at all.
+    Empty,
+    /// A time or value is NaN or infinite (index of the breakpoint).
+    NotFinite(usize),
+    /// Breakpoint times must not decrease (index of the offending breakpoint).
+    NotSorted(usize),
+}
+
+impl std::fmt::Display for ScheduleError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ScheduleError::Empty => write!(f, "needs at least one [t, value] breakpoint"),
+            ScheduleError::NotFinite(i) => write!(f, "breakpoint {i} is not finite"),
+            ScheduleError::NotSorted(i) => {
+                write!(f, "breakpoint {i} is earlier than the one before it")
+            }
+        }
+    }
+}
+
+impl Schedule {
+    /// A schedule through `points`; times must be finite and non-decreasing.
+    pub fn new(points: Vec<(f64, f64)>) -> Result<Self, ScheduleError> {
+        if points.is_empty() {
+            return Err(ScheduleError::Empty);
+        }
+        for (i, &(t, v)) in points.iter().enumerate() {
+            if !t.is_finite() || !v.is_finite() {
+                return Err(ScheduleError::NotFinite(i));
+            }
+            if i > 0 && t < points[i - 1].0 {
+                return Err(ScheduleError::NotSorted(i));
+            }
+        }
+        Ok(Self { points })
+    }
+
+    /// A constant schedule.
+    pub fn constant(value: f64) -> Self {
+        Self {
+            points: vec![(0.0, value)],
+        }
+    }
+
+    /// The breakpoints.
+    pub fn points(&self) -> &[(f64, f64)] {
+        &self.points
+    }
+
+    /// The value at time `t` (linear between breakpoints).
+    pub fn at(&self, t: f64) -> f64 {
+        let p = &self.points;
+        let first = p[0];
+        if t <= first.0 {
+            return first.1;
+        }
+        // Index of the first breakpoint strictly after t.
+        let i = p.partition_point(|&(ti, _)| ti <= t);
+        if i == p.len() {
+            return p[i - 1].1;
+        }
+        let (t0, v0) = p[i - 1];
+        let (t1, v1) = p[i];
+        // t0 ≤ t < t1, so t1 > t0 and the division is safe.
+        v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn friction() -> Schedule {
+        Schedule::new(vec![
+            (0.0, 0.5),
+            (6.0, 0.5),
+            (7.0, 1.5),
+            (13.0, 1.5),
+            (14.0, 0.5),
+        ])
+        .unwrap()
+    }
+
+    #[test]
+    fn section4_rolling_friction_ramps() {
+        let s = friction();
+        assert_eq!(s.at(-1.0), 0.5);
+        assert_eq!(s.at(3.0), 0.5);
+        assert!((s.at(6.5) - 1.0).abs() < 1e-15);
+        assert_eq!(s.at(7.0), 1.5);
+        assert_eq!(s.at(10.0), 1.5);
+        assert!((s.at(13.25) - 1.25).abs() < 1e-15);
+        assert_eq!(s.at(14.0), 0.5);
+        assert_eq!(s.at(100.0), 0.5);
+    }
+
+    #[test]
+    fn a_step_is_two_breakpoints_at_one_time() {
+        let s = Schedule::new(vec![(0.0, 0.0), (1.0, 0.0), (1.0, 2.0)]).unwrap();
+        assert_eq!(s.at(0.999), 0.0);
+        assert_eq!(s.at(1.0), 2.0);
+        assert_eq!(s.at(5.0), 2.0);
+    }
+
+    #[test]
+    fn bad_breakpoints_are_rejected() {
+        assert_eq!(Schedule::new(vec![]), Err(ScheduleError::Empty));
+        assert_eq!(
+            Schedule::new(vec![(0.0, f64::NAN)]),
+            Err(ScheduleError::NotFinite(0))
+        );
+        assert_eq!(
+            Schedule::new(vec![(1.0, 0.0), (0.5, 1.0)]),
+            Err(ScheduleError::NotSorted(1))
+        );
+    }
+}

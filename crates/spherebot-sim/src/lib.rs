@@ -1,0 +1,8 @@
+//! # spherebot-sim
+//!
+//! The simulator over `spherebot-core`: fixed-step RK4 of the plant with the
+//! controller sampled and held, scenarios from TOML files, logs and output.
+#![deny(missing_docs)]
+
+pub mod disturbance;
+pub mod integrator;
