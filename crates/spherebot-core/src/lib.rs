@@ -25,12 +25,14 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod gains;
 pub mod model;
 pub mod params;
 pub mod plant;
 pub mod projection;
 pub mod real;
 
+pub use gains::{GainSet, Preset};
 pub use params::{ParamError, Problem, RobotParams};
 pub use plant::{CoupledTerms, Plant, State, STATES};
 pub use real::Real;

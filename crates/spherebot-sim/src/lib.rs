@@ -6,3 +6,4 @@
 
 pub mod disturbance;
 pub mod integrator;
+pub mod scenario;
