@@ -6,4 +6,5 @@
 
 pub mod disturbance;
 pub mod integrator;
+pub mod run;
 pub mod scenario;

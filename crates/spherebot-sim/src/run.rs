@@ -1,0 +1,112 @@
+//! The closed loop in time: RK4 steps of the plant, the controller sampled
+//! every `control_period` and held in between, rows logged every `output_period`.
+
+use crate::integrator::rk4_step;
+use crate::scenario::{ControllerKind, Scenario};
+use spherebot_core::{Plant, State};
+
+/// One logged instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    /// t, s.
+    pub t: f64,
+    /// x1..x8.
+    pub x: State<f64>,
+    /// (τx, τy) held at t, N·m.
+    pub torque: [f64; 2],
+    /// True (Ξx, Ξy) at t, N·m.
+    pub disturbance: [f64; 2],
+    /// The controller's (Ξ̂x, Ξ̂y); the true values for controllers without estimate.
+    pub estimate: [f64; 2],
+    /// The controller's pendulum references (x3d, x7d) of (16), rad.
+    pub pendulum_reference: [f64; 2],
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Divergence {
+    /// Time of the first bad state, s.
+    pub t: f64,
+    /// What went wrong, in words.
+    pub reason: String,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "simulation stopped at t = {:.4} s: {}", self.t, self.reason)
+    }
+}
+
+/// The result of one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunLog {
+    /// Rows every `output_period` from t = 0 (through `duration` unless diverged).
+    pub rows: Vec<Row>,
+    /// `Some` when the run stopped early.
+    pub diverged: Option<Divergence>,
+}
+
+/// Runs a scenario (the scenario must have been validated, as
+/// `Scenario::from_toml_str` does).
+pub fn simulate(scenario: &Scenario) -> RunLog {
+    let s = scenario;
+    let plant = Plant::new(s.robot);
+    let steps_per_control = (s.control_period / s.step).round().max(1.0) as u64;
+    let steps_per_output = (s.output_period / s.step).round().max(1.0) as u64;
+    let total_steps = (s.duration / s.step).round() as u64;
+    let xi = |t: f64| [s.eccentric_torque.at(t), s.rolling_friction.at(t)];
+
+    let mut x = s.initial;
+    let mut torque = [0.0; 2];
+    let mut rows = Vec::with_capacity((total_steps / steps_per_output + 1) as usize);
+    let mut diverged = None;
+    for k in 0..=total_steps {
+        let t = k as f64 * s.step;
+        if k % steps_per_control == 0 {
+            torque = match s.controller.kind {
+                ControllerKind::None => [0.0; 2],
+                _ => [0.0; 2],
+            };
+        }
+        if k % steps_per_output == 0 {
+            let d = xi(t);
+            rows.push(Row {
+                t,
+                x,
+                torque,
+                disturbance: d,
+                estimate: d,
+                pendulum_reference: [0.0; 2],
+            });
+        }
+        if k == total_steps {
+            break;
+        }
+        x = rk4_step(t, &x, s.step, |t, x| plant.derivative(x, torque, xi(t)));
+        if let Some(reason) = bad_state(&x) {
+            diverged = Some(Divergence {
+                t: t + s.step,
+                reason,
+            });
+            break;
+        }
+    }
+    RunLog { rows, diverged }
+}
+
+/// `Some(reason)` when the state is non-finite or a pendulum angle has left
+/// (−π/2, π/2), where the projection (14) no longer holds.
+fn bad_state(x: &State<f64>) -> Option<String> {
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Some(format!("state x{} is not finite", i + 1));
+    }
+    for (i, name) in [(2, "x3 (balance pendulum angle ζ)"), (6, "x7 (velocity pendulum angle γ)")] {
+        if x[i].abs() >= std::f64::consts::FRAC_PI_2 {
+            return Some(format!(
+                "{name} = {:.4} rad left (-pi/2, pi/2), where the projection (14) holds",
+                x[i]
+            ));
+        }
+    }
+    None
+}
