@@ -167,6 +167,26 @@ impl<F: Real> GainSet<F> {
         }
     }
 
+    /// The sliding-mode gains of channel 0 (Σ_X) or 1 (Σ_Y).
+    #[inline]
+    pub fn channel(&self, channel: usize) -> ChannelGains<F> {
+        if channel == 0 {
+            self.balance
+        } else {
+            self.velocity
+        }
+    }
+
+    /// The estimator gains of channel 0 (Σ_X) or 1 (Σ_Y).
+    #[inline]
+    pub fn estimator(&self, channel: usize) -> EstimatorGains<F> {
+        if channel == 0 {
+            self.balance_estimator
+        } else {
+            self.velocity_estimator
+        }
+    }
+
     /// A mutable reference to the gain called `name` (see [`GAIN_NAMES`]),
     /// except `anti_windup`, which is a flag.
     fn slot(&mut self, name: &str) -> Option<&mut F> {

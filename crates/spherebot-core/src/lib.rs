@@ -25,14 +25,20 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod controller;
+pub mod estimator;
 pub mod gains;
 pub mod model;
 pub mod params;
 pub mod plant;
 pub mod projection;
 pub mod real;
+pub mod surface;
+pub mod uesmc;
 
 pub use gains::{GainSet, Preset};
 pub use params::{ParamError, Problem, RobotParams};
 pub use plant::{CoupledTerms, Plant, State, STATES};
 pub use real::Real;
+pub use uesmc::Uesmc;
+pub use controller::{Controller, ControllerConfig, Measurement, Output};

@@ -51,6 +51,16 @@ impl<F: Real> CoupledTerms<F> {
             velocity_terms: velocity.terms_sc(sg, cg, x[7]),
         }
     }
+
+    /// Channel 0 (Σ_X, L = l2) or 1 (Σ_Y, L = l1): its coefficients and terms.
+    #[inline]
+    pub fn channel(&self, channel: usize) -> (Subsystem<F>, ExplicitTerms<F>) {
+        if channel == 0 {
+            (self.balance, self.balance_terms)
+        } else {
+            (self.velocity, self.velocity_terms)
+        }
+    }
 }
 
 /// The coupled plant: a right-hand side ẋ = F(x, τx, τy, Ξx, Ξy).

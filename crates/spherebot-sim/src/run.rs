@@ -3,7 +3,54 @@
 
 use crate::integrator::rk4_step;
 use crate::scenario::{ControllerKind, Scenario};
-use spherebot_core::{Plant, State};
+use spherebot_core::controller::{Controller, ControllerConfig, Measurement, Output};
+use spherebot_core::{GainSet, ParamError, Plant, Real, State, Uesmc};
+
+/// The controller of a run, in float type `F`.
+#[derive(Clone, Debug)]
+pub enum AnyController<F> {
+    /// τ = 0.
+    None,
+    /// UESMC, section 3.
+    Uesmc(Uesmc<F>),
+}
+
+impl<F: Real> AnyController<F> {
+    /// The controller a scenario asks for: its kind, its preset with the
+    /// overrides applied, its sample period and the section-4 setpoints.
+    pub fn from_scenario(s: &Scenario) -> Result<Self, ParamError> {
+        let mut gains = GainSet::<f64>::preset(s.controller.gains);
+        for &(name, value) in &s.controller.overrides {
+            gains.set(name, value).map_err(|e| match e {
+                spherebot_core::gains::GainError::BadValue(e) => e,
+                spherebot_core::gains::GainError::UnknownName => ParamError {
+                    field: name,
+                    problem: spherebot_core::Problem::OutOfRange,
+                },
+            })?;
+        }
+        let config = ControllerConfig {
+            params: s.robot.cast::<F>(),
+            gains: gains.cast::<F>(),
+            period: F::of(s.control_period),
+            shell_velocity: F::of(s.reference_velocity),
+            initial_estimate: [F::zero(); 2],
+        };
+        Ok(match s.controller.kind {
+            ControllerKind::None => AnyController::None,
+            ControllerKind::Uesmc => AnyController::Uesmc(Uesmc::new(config)?),
+            ControllerKind::Nnsmc | ControllerKind::Pid => AnyController::None,
+        })
+    }
+
+    /// One sample: the output, or `None` for the open loop.
+    pub fn update(&mut self, m: &Measurement<F>) -> Option<Output<F>> {
+        match self {
+            AnyController::None => None,
+            AnyController::Uesmc(c) => Some(c.update(m)),
+        }
+    }
+}
 
 /// One logged instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,10 +93,28 @@ pub struct RunLog {
     pub diverged: Option<Divergence>,
 }
 
-/// Runs a scenario (the scenario must have been validated, as
-/// `Scenario::from_toml_str` does).
+/// Runs a scenario with an `f64` controller (the scenario must have been
+/// validated, as `Scenario::from_toml_str` does).
 pub fn simulate(scenario: &Scenario) -> RunLog {
+    simulate_as::<f64>(scenario)
+}
+
+/// Runs a scenario with the controller computing in `F` (`f32` for the
+/// embedded twin); the plant is always integrated in `f64`.
+pub fn simulate_as<F: Real>(scenario: &Scenario) -> RunLog {
     let s = scenario;
+    let mut controller = match AnyController::<F>::from_scenario(s) {
+        Ok(c) => c,
+        Err(e) => {
+            return RunLog {
+                rows: Vec::new(),
+                diverged: Some(Divergence {
+                    t: 0.0,
+                    reason: format!("controller configuration: {e}"),
+                }),
+            }
+        }
+    };
     let plant = Plant::new(s.robot);
     let steps_per_control = (s.control_period / s.step).round().max(1.0) as u64;
     let steps_per_output = (s.output_period / s.step).round().max(1.0) as u64;
@@ -58,25 +123,38 @@ pub fn simulate(scenario: &Scenario) -> RunLog {
 
     let mut x = s.initial;
     let mut torque = [0.0; 2];
+    let mut estimate = xi(0.0);
+    let mut pendulum_reference = [0.0; 2];
     let mut rows = Vec::with_capacity((total_steps / steps_per_output + 1) as usize);
     let mut diverged = None;
     for k in 0..=total_steps {
         let t = k as f64 * s.step;
         if k % steps_per_control == 0 {
-            torque = match s.controller.kind {
-                ControllerKind::None => [0.0; 2],
-                _ => [0.0; 2],
+            let d = xi(t);
+            let m = Measurement {
+                t: F::of(t),
+                x: x.map(F::of),
+                true_disturbance: d.map(F::of),
             };
+            match controller.update(&m) {
+                Some(out) => {
+                    torque = out.torque.map(F::to_f64_lossy);
+                    estimate = out.diagnostics.estimate.map(F::to_f64_lossy);
+                    pendulum_reference = out.diagnostics.pendulum_reference.map(F::to_f64_lossy);
+                }
+                None => {
+                    estimate = d;
+                }
+            }
         }
         if k % steps_per_output == 0 {
-            let d = xi(t);
             rows.push(Row {
                 t,
                 x,
                 torque,
-                disturbance: d,
-                estimate: d,
-                pendulum_reference: [0.0; 2],
+                disturbance: xi(t),
+                estimate,
+                pendulum_reference,
             });
         }
         if k == total_steps {

@@ -1,0 +1,189 @@
+//! The discrete-time controller interface shared by UESMC, NNSMC and PID.
+//!
+//! A controller is called once per sample period T with a [`Measurement`] and
+//! returns the torques (τx, τy) to hold until the next sample, plus
+//! [`Diagnostics`] for logging. It never panics and never returns a
+//! non-finite torque: on a non-finite measurement, or if its own arithmetic
+//! overflows, it keeps its state, holds its last output and reports the fault.
+
+use crate::gains::GainSet;
+use crate::params::{require_positive, ParamError, Problem, RobotParams};
+use crate::plant::State;
+use crate::real::Real;
+
+/// What the controller is given at one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measurement<F> {
+    /// Sample time t, s (used by the ramp reference x5d = θ̇d·t of (16)).
+    pub t: F,
+    /// Measured x1..x8.
+    pub x: State<F>,
+    /// The true (Ξx, Ξy). Only PID reads it: the paper gives PID the true
+    /// pendulum reference ("Reference 3" of Figs. 7–8). UESMC and NNSMC ignore it.
+    pub true_disturbance: [F; 2],
+}
+
+/// Guards that fired during one update.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Faults {
+    /// |Ξ̂/(mp g L)| ≥ 1 in (16) for (Σ_X, Σ_Y): the reference angle was clamped to ±π/2.
+    pub asin_clamp: [bool; 2],
+    /// A measurement field was NaN or infinite: the last output was held.
+    pub non_finite_input: bool,
+    /// The update produced a non-finite value: the last output was held.
+    pub non_finite_output: bool,
+}
+
+impl Faults {
+    /// True when any guard fired.
+    pub fn any(&self) -> bool {
+        self.asin_clamp[0] || self.asin_clamp[1] || self.non_finite_input || self.non_finite_output
+    }
+
+    /// True when the output was held because of bad numbers.
+    pub fn held(&self) -> bool {
+        self.non_finite_input || self.non_finite_output
+    }
+}
+
+/// Internal signals of one update, for logging and plots.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Diagnostics<F> {
+    /// First-layer surfaces S1..S4 of (18).
+    pub surfaces: [F; 4],
+    /// Second-layer surfaces (Sx, Sy) of (21).
+    pub sliding: [F; 2],
+    /// (Ξ̂x, Ξ̂y) used in this update (the true values for PID).
+    pub estimate: [F; 2],
+    /// Pendulum references (x3d, x7d) of (16), rad.
+    pub pendulum_reference: [F; 2],
+    /// The equivalent controls of (20) in multiplied form, β_i·ⁱτ_eq for
+    /// i = 1..4 (finite even where β_i = 0; zero for PID).
+    pub equivalent: [F; 4],
+    /// Guards that fired.
+    pub faults: Faults,
+}
+
+/// One controller update's result.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Output<F> {
+    /// (τx, τy) to hold over the next sample, N·m.
+    pub torque: [F; 2],
+    /// Internal signals.
+    pub diagnostics: Diagnostics<F>,
+}
+
+/// A discrete-time controller sampled every `period()` seconds.
+pub trait Controller<F: Real> {
+    /// One update at sample time `m.t`. Never panics; the torque is always finite.
+    fn update(&mut self, m: &Measurement<F>) -> Output<F>;
+    /// Back to the initial state (estimates, filters, integrators, weights).
+    fn reset(&mut self);
+    /// The sample period T, s.
+    fn period(&self) -> F;
+}
+
+/// Everything a controller is built from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerConfig<F> {
+    /// The controller's model of the robot (may differ from the plant's).
+    pub params: RobotParams<F>,
+    /// Gains (see [`crate::gains::Preset`]).
+    pub gains: GainSet<F>,
+    /// Sample period T, s.
+    pub period: F,
+    /// θ̇d of (16): the desired shell rate of Σ_Y, rad/s. Σ_X regulates to x1d = 0.
+    pub shell_velocity: F,
+    /// (Ξ̂x, Ξ̂y) at t = 0, N·m (the paper starts from 0).
+    pub initial_estimate: [F; 2],
+}
+
+impl<F: Real> ControllerConfig<F> {
+    /// Section 4's robot and θ̇d = 0.5 rad/s with the given gains and period, Ξ̂(0) = 0.
+    pub fn section4(gains: GainSet<F>, period: F) -> Self {
+        Self {
+            params: RobotParams::section4(),
+            gains,
+            period,
+            shell_velocity: F::of(0.5),
+            initial_estimate: [F::zero(); 2],
+        }
+    }
+
+    /// Checks parameters, gains, period and setpoints, naming the bad field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.params.validate()?;
+        self.gains.validate()?;
+        require_positive("control_period", self.period)?;
+        for (field, v) in [
+            ("reference.velocity", self.shell_velocity),
+            ("initial_estimate.x", self.initial_estimate[0]),
+            ("initial_estimate.y", self.initial_estimate[1]),
+        ] {
+            if !v.is_finite() {
+                return Err(ParamError {
+                    field,
+                    problem: Problem::NotFinite,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// θ̇d per channel: 0 for Σ_X (x2d = 0), θ̇d for Σ_Y (x6d = θ̇d).
+    pub(crate) fn channel_velocity(&self, channel: usize) -> F {
+        if channel == 0 {
+            F::zero()
+        } else {
+            self.shell_velocity
+        }
+    }
+}
+
+/// The arithmetic of one update, on a copy of the controller's state.
+pub(crate) trait Law<F: Real>: Copy {
+    /// Computes the output and advances `self` by one sample.
+    fn step(&mut self, m: &Measurement<F>) -> Output<F>;
+    /// Called instead of committing a step after a fault: forget whatever
+    /// links this sample to the next (e.g. the estimator's last sample).
+    fn interrupt(&mut self);
+}
+
+/// The no-panic, no-NaN guard around a [`Law`]: the state is committed only
+/// when the measurement, the output and the diagnostics are all finite;
+/// otherwise the last output is held and the fault reported.
+pub(crate) fn guarded_update<F: Real, L: Law<F>>(
+    law: &mut L,
+    held: &mut Output<F>,
+    m: &Measurement<F>,
+) -> Output<F> {
+    let finite_input =
+        m.t.is_finite() && m.x.iter().all(|v| v.is_finite()) && m.true_disturbance.iter().all(|v| v.is_finite());
+    if !finite_input {
+        law.interrupt();
+        let mut out = *held;
+        out.diagnostics.faults = Faults {
+            non_finite_input: true,
+            ..Faults::default()
+        };
+        return out;
+    }
+    let mut next = *law;
+    let out = next.step(m);
+    let d = &out.diagnostics;
+    let finite_output = out.torque.iter().all(|v| v.is_finite())
+        && d.estimate.iter().all(|v| v.is_finite())
+        && d.sliding.iter().all(|v| v.is_finite());
+    if !finite_output {
+        law.interrupt();
+        let mut out = *held;
+        out.diagnostics.faults = Faults {
+            non_finite_output: true,
+            ..Faults::default()
+        };
+        return out;
+    }
+    *law = next;
+    *held = out;
+    out
+}

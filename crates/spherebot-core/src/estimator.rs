@@ -1,0 +1,186 @@
+//! The uncertainty estimator (UE) of section 3.1, (22)–(27), discretised for
+//! a sample period T so that it stays stable and unbiased.
+//!
+//! In continuous time, for one subsystem with rates X = (ṗ, q̇):
+//!
+//! ```text
+//! Ẋ = ω + ϑ Ξ                                     (17)
+//! ℓ Ẋ_f + X_f = X,  ℓ ω̇_f + ω_f = ω,  ℓ ϑ̇_f + ϑ_f = ϑ   (22)
+//! (X − X_f)/ℓ − ω_f = ϑ_f Ξ                       (23)
+//! Ṗ = −nP + ϑ_fᵀϑ_f,  Q̇ = −nQ + ϑ_fᵀ((X − X_f)/ℓ − ω_f)   (24)
+//! H = PΞ̂ − Q = −PΞ̃                                (26), ERRATA item 5
+//! dΞ̂/dt = −ΓH + ρ(λ1h1 + λ2h2) S                   (27)
+//! ```
+//!
+//! Discretisation (ERRATA, "numerical traps"):
+//! - (22)–(23): both sides of the same discrete identity are filtered by the
+//!   same exact first-order filter z⁺ = αz + (1 − α)u, α = e^(−T/ℓ). The
+//!   target is the increment of the measured rates over the sample,
+//!   (X_k − X_{k−1})/T (the filtered derivative (X − X_f)/ℓ of (23)), and the
+//!   regressors ω, ϑ are averaged over the sample (trapezoid), ω with the torque
+//!   that was actually held over it. Filtering the rate increments is (22)
+//!   with X_f(0) = X(0), which removes the start-up transient X(0)e^(−t/ℓ)/ℓ.
+//! - (24): exact for inputs held over a sample: P⁺ = e^(−nT)P + (1 − e^(−nT))/n·ϑ_fᵀϑ_f.
+//! - (27) is stiff (ΓP ≈ 2×10⁴ to 6×10⁴ 1/s with the paper's gains): Ξ̂ is
+//!   advanced by its exact solution over one sample with P, Q, S held
+//!   (exponential Euler), Ξ̂⁺ = Ξ̂ + T·φ1(−ΓPT)·(−Γ(PΞ̂ − Q) + ρmS), which is
+//!   stable for every T.
+
+use crate::gains::EstimatorGains;
+use crate::model::ExplicitTerms;
+use crate::real::{phi1, Real};
+
+/// One sample's regression data, kept for the trapezoid over the next sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sample<F> {
+    /// X_k = (ṗ, q̇).
+    rates: [F; 2],
+    /// ω_k = (f1 + β1τ_k, f2 + β2τ_k) with the torque held from this sample on.
+    drift: [F; 2],
+    /// ϑ_k = (h1, h2).
+    gain: [F; 2],
+}
+
+/// The UE of one subsystem: Ξ̂x for Σ_X (ℓ1, n1, Γ1, ρ1) or Ξ̂y for Σ_Y.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UncertaintyEstimator<F> {
+    gains: EstimatorGains<F>,
+    period: F,
+    /// e^(−T/ℓ): the discrete filter pole of (22).
+    filter_pole: F,
+    /// e^(−nT): the discrete forgetting factor of (24).
+    forgetting_factor: F,
+    /// (1 − e^(−nT))/n: the input weight of (24) over one sample.
+    forgetting_weight: F,
+    /// Filtered (X_k − X_{k−1})/T: (X − X_f)/ℓ of (23).
+    rate_f: [F; 2],
+    /// ω_f of (22).
+    drift_f: [F; 2],
+    /// ϑ_f of (22).
+    gain_f: [F; 2],
+    /// P of (24).
+    p: F,
+    /// Q of (24).
+    q: F,
+    /// Ξ̂.
+    estimate: F,
+    initial_estimate: F,
+    previous: Option<Sample<F>>,
+}
+
+#[inline]
+fn dot<F: Real>(a: [F; 2], b: [F; 2]) -> F {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+impl<F: Real> UncertaintyEstimator<F> {
+    /// A UE with sample period `period` > 0, starting from Ξ̂(0) = `initial_estimate`
+    /// and zero filters, P(0) = Q(0) = 0.
+    pub fn new(gains: EstimatorGains<F>, period: F, initial_estimate: F) -> Self {
+        let nt = gains.forgetting * period;
+        Self {
+            gains,
+            period,
+            filter_pole: (-period / gains.filter_time).exp(),
+            forgetting_factor: (-nt).exp(),
+            forgetting_weight: period * phi1(-nt),
+            rate_f: [F::zero(); 2],
+            drift_f: [F::zero(); 2],
+            gain_f: [F::zero(); 2],
+            p: F::zero(),
+            q: F::zero(),
+            estimate: initial_estimate,
+            initial_estimate,
+            previous: None,
+        }
+    }
+
+    /// Back to the initial state.
+    pub fn reset(&mut self) {
+        *self = Self::new(self.gains, self.period, self.initial_estimate);
+    }
+
+    /// The current estimate Ξ̂, N·m.
+    pub fn estimate(&self) -> F {
+        self.estimate
+    }
+
+    /// P of (24).
+    pub fn p(&self) -> F {
+        self.p
+    }
+
+    /// Q of (24).
+    pub fn q(&self) -> F {
+        self.q
+    }
+
+    /// H = PΞ̂ − Q of (26).
+    pub fn h(&self) -> F {
+        self.p * self.estimate - self.q
+    }
+
+    /// Step 1 of a sample: the regression (22)–(24) over the sample that just
+    /// ended, from the rates and model terms measured now and the torque
+    /// that was held over that sample. The first call only starts the record.
+    #[inline]
+    pub fn observe(&mut self, rates: [F; 2], terms: &ExplicitTerms<F>, held_torque: F) {
+        let Some(prev) = self.previous else {
+            return;
+        };
+        let half = F::of(0.5);
+        let drift_now = terms.drift(held_torque);
+        let gain_now = terms.disturbance_gain();
+        let a = self.filter_pole;
+        let b = F::one() - a;
+        for i in 0..2 {
+            let rate = (rates[i] - prev.rates[i]) / self.period;
+            let drift = half * (prev.drift[i] + drift_now[i]);
+            let gain = half * (prev.gain[i] + gain_now[i]);
+            self.rate_f[i] = a * self.rate_f[i] + b * rate;
+            self.drift_f[i] = a * self.drift_f[i] + b * drift;
+            self.gain_f[i] = a * self.gain_f[i] + b * gain;
+        }
+        let target = [
+            self.rate_f[0] - self.drift_f[0],
+            self.rate_f[1] - self.drift_f[1],
+        ];
+        let (e, w) = (self.forgetting_factor, self.forgetting_weight);
+        self.p = e * self.p + w * dot(self.gain_f, self.gain_f);
+        self.q = e * self.q + w * dot(self.gain_f, target);
+    }
+
+    /// Step 2 of a sample, once the torque `torque` to hold is known: record
+    /// this sample for the next trapezoid, then advance Ξ̂ over the coming
+    /// sample by (27) with `coupling` = λ1h1 + λ2h2 and `surface` = Sx (or Sy) held.
+    #[inline]
+    pub fn commit(
+        &mut self,
+        rates: [F; 2],
+        terms: &ExplicitTerms<F>,
+        torque: F,
+        coupling: F,
+        surface: F,
+    ) {
+        self.previous = Some(Sample {
+            rates,
+            drift: terms.drift(torque),
+            gain: terms.disturbance_gain(),
+        });
+        self.advance(coupling * surface);
+    }
+
+    /// Advances Ξ̂ by one sample of (27) with the sliding term ρ·`coupled_surface` held.
+    #[inline]
+    pub fn advance(&mut self, coupled_surface: F) {
+        let g = self.gains;
+        let rate = -g.gamma * self.h() + g.rho * coupled_surface;
+        self.estimate = self.estimate + self.period * phi1(-g.gamma * self.p * self.period) * rate;
+    }
+
+    /// Forgets the last sample (after a measurement fault), so that the next
+    /// regression does not difference across the gap.
+    pub fn break_record(&mut self) {
+        self.previous = None;
+    }
+}

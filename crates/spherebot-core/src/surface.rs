@@ -1,0 +1,93 @@
+//! Tracking errors (15), sliding surfaces (18) and (21), and the control law
+//! (29) in the multiplied form of ERRATA, shared by UESMC and NNSMC.
+
+use crate::gains::ChannelGains;
+use crate::model::ExplicitTerms;
+use crate::real::{sign, Real};
+
+/// The tracking errors (15) of one subsystem and their rates.
+///
+/// Σ_X: (e1, ė1, e3, ė3) = (x1 − x1d, x2 − x2d, x3 − x3d, x4 − x4d);
+/// Σ_Y: (e5, ė5, e7, ė7) = (x5 − x5d, x6 − x6d, x7 − x7d, x8 − x8d).
+/// As in the paper, x4d = x8d = 0 and all reference derivatives are taken as
+/// zero (ERRATA, section 4 facts).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChannelErrors<F> {
+    /// e1 / e5: shell angle error, rad.
+    pub shell: F,
+    /// ė1 / ė5: shell rate error, rad/s.
+    pub shell_rate: F,
+    /// e3 / e7: pendulum angle error, rad.
+    pub pendulum: F,
+    /// ė3 / ė7: pendulum rate error, rad/s.
+    pub pendulum_rate: F,
+}
+
+impl<F: Real> ChannelErrors<F> {
+    /// Errors of the channel whose states start at `x[offset]` (0 for Σ_X, 4 for
+    /// Σ_Y), for the ramp reference (v·t, v) of the shell and the pendulum angle
+    /// reference `pendulum_reference` of (16).
+    #[inline]
+    pub fn of(x: &[F], offset: usize, t: F, velocity: F, pendulum_reference: F) -> Self {
+        Self {
+            shell: x[offset] - velocity * t,
+            shell_rate: x[offset + 1] - velocity,
+            pendulum: x[offset + 2] - pendulum_reference,
+            pendulum_rate: x[offset + 3],
+        }
+    }
+}
+
+/// The result of the sliding-mode law for one subsystem.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlidingLaw<F> {
+    /// S1 / S3 of (18): c e_shell + ė_shell.
+    pub shell_surface: F,
+    /// S2 / S4 of (18): c e_pendulum + ė_pendulum.
+    pub pendulum_surface: F,
+    /// Sx / Sy of (21): λ_shell S_shell + λ_pendulum S_pendulum.
+    pub surface: F,
+    /// β_i·ⁱτ_eq of (20) for the shell and the pendulum row.
+    pub equivalent: [F; 2],
+    /// τ of (29).
+    pub torque: F,
+}
+
+/// The hierarchical sliding-mode law (18), (21), (29) for one subsystem.
+///
+/// `compensation` = (d1, d2) is the estimate of the disturbance terms
+/// (h1Ξ̂, h2Ξ̂) of (20): from the UE for UESMC, from the networks for NNSMC.
+/// (29) is used multiplied out, because 1/β1 in (20) is singular where
+/// cos q = L/R (ERRATA):
+///
+/// ```text
+/// τ = (λ1(−c1ė1 − f1 − d1) + λ2(−c2ė3 − f2 − d2) − k1 sgn S − k2 S) / (λ1β1 + λ2β2)
+/// ```
+///
+/// Then Ṡ = λ1(h1Ξ − d1) + λ2(h2Ξ − d2) − k1 sgn S − k2 S, the identity of the proof (30).
+#[inline]
+pub fn sliding_law<F: Real>(
+    gains: &ChannelGains<F>,
+    errors: &ChannelErrors<F>,
+    terms: &ExplicitTerms<F>,
+    compensation: [F; 2],
+) -> SlidingLaw<F> {
+    let g = gains;
+    let e = errors;
+    let shell_surface = g.c_shell * e.shell + e.shell_rate;
+    let pendulum_surface = g.c_pendulum * e.pendulum + e.pendulum_rate;
+    let surface = g.lambda_shell * shell_surface + g.lambda_pendulum * pendulum_surface;
+    let eq_shell = -g.c_shell * e.shell_rate - terms.f1 - compensation[0];
+    let eq_pendulum = -g.c_pendulum * e.pendulum_rate - terms.f2 - compensation[1];
+    let numerator = g.lambda_shell * eq_shell + g.lambda_pendulum * eq_pendulum
+        - g.k_switch * sign(surface)
+        - g.k_linear * surface;
+    let denominator = g.lambda_shell * terms.beta1 + g.lambda_pendulum * terms.beta2;
+    SlidingLaw {
+        shell_surface,
+        pendulum_surface,
+        surface,
+        equivalent: [eq_shell, eq_pendulum],
+        torque: numerator / denominator,
+    }
+}

@@ -1,0 +1,126 @@
+//! UESMC: the uncertainty-estimator-based sliding-mode controller of section 3
+//! (Theorem 1): references (16), errors (15), surfaces (18), (21), the UE
+//! (22)–(27) and the control (29), for Σ_X and Σ_Y.
+
+use crate::controller::{guarded_update, Controller, ControllerConfig, Law, Measurement, Output};
+use crate::estimator::UncertaintyEstimator;
+use crate::params::ParamError;
+use crate::plant::CoupledTerms;
+use crate::real::Real;
+use crate::surface::{sliding_law, ChannelErrors};
+
+/// The UESMC controller for both subsystems.
+///
+/// ```
+/// use spherebot_core::controller::{Controller, ControllerConfig, Measurement};
+/// use spherebot_core::{GainSet, Preset, Uesmc};
+///
+/// let config = ControllerConfig::section4(GainSet::<f32>::preset(Preset::Corrected), 1e-3);
+/// let mut ctrl = Uesmc::new(config).unwrap();
+/// let m = Measurement { t: 0.0, x: [0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], true_disturbance: [0.0; 2] };
+/// let out = ctrl.update(&m);
+/// assert!(out.torque.iter().all(|t| t.is_finite()));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Uesmc<F> {
+    config: ControllerConfig<F>,
+    law: UesmcLaw<F>,
+    held: Output<F>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct UesmcLaw<F> {
+    config: ControllerConfig<F>,
+    /// UE of Σ_X (Ξ̂x) and Σ_Y (Ξ̂y).
+    estimators: [UncertaintyEstimator<F>; 2],
+    /// The torque held since the last sample.
+    torque: [F; 2],
+}
+
+impl<F: Real> Uesmc<F> {
+    /// A UESMC with validated configuration.
+    pub fn new(config: ControllerConfig<F>) -> Result<Self, ParamError> {
+        config.validate()?;
+        Ok(Self::build(config))
+    }
+
+    fn build(config: ControllerConfig<F>) -> Self {
+        let estimators = [0, 1].map(|i| {
+            UncertaintyEstimator::new(
+                config.gains.estimator(i),
+                config.period,
+                config.initial_estimate[i],
+            )
+        });
+        Self {
+            config,
+            law: UesmcLaw {
+                config,
+                estimators,
+                torque: [F::zero(); 2],
+            },
+            held: Output::default(),
+        }
+    }
+
+    /// The estimator of channel 0 (Σ_X) or 1 (Σ_Y).
+    pub fn estimator(&self, channel: usize) -> &UncertaintyEstimator<F> {
+        &self.law.estimators[channel.min(1)]
+    }
+}
+
+impl<F: Real> Law<F> for UesmcLaw<F> {
+    fn step(&mut self, m: &Measurement<F>) -> Output<F> {
+        let c = &self.config;
+        let terms = CoupledTerms::at(&c.params, &m.x);
+        let mut out = Output::default();
+        for ch in 0..2 {
+            let (sub, t) = terms.channel(ch);
+            let gains = c.gains.channel(ch);
+            let o = 4 * ch;
+            let rates = [m.x[o + 1], m.x[o + 3]];
+            let est = &mut self.estimators[ch];
+            est.observe(rates, &t, self.torque[ch]);
+            let xi_hat = est.estimate();
+            let (reference, clamped) = sub.equilibrium_angle(xi_hat);
+            let errors =
+                ChannelErrors::of(&m.x, o, m.t, c.channel_velocity(ch), reference);
+            let law = sliding_law(&gains, &errors, &t, [t.h1 * xi_hat, t.h2 * xi_hat]);
+            let coupling = gains.lambda_shell * t.h1 + gains.lambda_pendulum * t.h2;
+            est.commit(rates, &t, law.torque, coupling, law.surface);
+            self.torque[ch] = law.torque;
+
+            let d = &mut out.diagnostics;
+            out.torque[ch] = law.torque;
+            d.surfaces[2 * ch] = law.shell_surface;
+            d.surfaces[2 * ch + 1] = law.pendulum_surface;
+            d.sliding[ch] = law.surface;
+            d.estimate[ch] = xi_hat;
+            d.pendulum_reference[ch] = reference;
+            d.equivalent[2 * ch] = law.equivalent[0];
+            d.equivalent[2 * ch + 1] = law.equivalent[1];
+            d.faults.asin_clamp[ch] = clamped;
+        }
+        out
+    }
+
+    fn interrupt(&mut self) {
+        for e in &mut self.estimators {
+            e.break_record();
+        }
+    }
+}
+
+impl<F: Real> Controller<F> for Uesmc<F> {
+    fn update(&mut self, m: &Measurement<F>) -> Output<F> {
+        guarded_update(&mut self.law, &mut self.held, m)
+    }
+
+    fn reset(&mut self) {
+        *self = Self::build(self.config);
+    }
+
+    fn period(&self) -> F {
+        self.config.period
+    }
+}
