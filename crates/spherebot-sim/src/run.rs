@@ -4,7 +4,7 @@
 use crate::integrator::rk4_step;
 use crate::scenario::{ControllerKind, Scenario};
 use spherebot_core::controller::{Controller, ControllerConfig, Measurement, Output};
-use spherebot_core::{GainSet, ParamError, Plant, Real, State, Uesmc};
+use spherebot_core::{GainSet, Nnsmc, ParamError, Pid, Plant, Real, State, Uesmc};
 
 /// The controller of a run, in float type `F`.
 #[derive(Clone, Debug)]
@@ -13,6 +13,10 @@ pub enum AnyController<F> {
     None,
     /// UESMC, section 3.
     Uesmc(Uesmc<F>),
+    /// NNSMC baseline, section 4.
+    Nnsmc(Nnsmc<F>),
+    /// PID baseline, section 4.
+    Pid(Pid<F>),
 }
 
 impl<F: Real> AnyController<F> {
@@ -39,7 +43,8 @@ impl<F: Real> AnyController<F> {
         Ok(match s.controller.kind {
             ControllerKind::None => AnyController::None,
             ControllerKind::Uesmc => AnyController::Uesmc(Uesmc::new(config)?),
-            ControllerKind::Nnsmc | ControllerKind::Pid => AnyController::None,
+            ControllerKind::Nnsmc => AnyController::Nnsmc(Nnsmc::new(config)?),
+            ControllerKind::Pid => AnyController::Pid(Pid::new(config)?),
         })
     }
 
@@ -48,6 +53,8 @@ impl<F: Real> AnyController<F> {
         match self {
             AnyController::None => None,
             AnyController::Uesmc(c) => Some(c.update(m)),
+            AnyController::Nnsmc(c) => Some(c.update(m)),
+            AnyController::Pid(c) => Some(c.update(m)),
         }
     }
 }
