@@ -157,8 +157,9 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     held: &mut Output<F>,
     m: &Measurement<F>,
 ) -> Output<F> {
-    let finite_input =
-        m.t.is_finite() && m.x.iter().all(|v| v.is_finite()) && m.true_disturbance.iter().all(|v| v.is_finite());
+    let finite_input = m.t.is_finite()
+        && m.x.iter().all(|v| v.is_finite())
+        && m.true_disturbance.iter().all(|v| v.is_finite());
     if !finite_input {
         law.interrupt();
         let mut out = *held;

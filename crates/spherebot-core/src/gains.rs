@@ -109,9 +109,35 @@ pub enum GainError {
 
 /// The names accepted by [`GainSet::set`], in the paper's notation.
 pub const GAIN_NAMES: [&str; 29] = [
-    "c1", "c2", "c3", "c4", "lambda1", "lambda2", "lambda3", "lambda4", "k1", "k2", "k3", "k4",
-    "ell1", "ell2", "n1", "n2", "gamma1", "gamma2", "rho1", "rho2", "eta1", "eta2", "eta3", "eta4",
-    "kp", "ki", "kd", "torque_limit", "anti_windup",
+    "c1",
+    "c2",
+    "c3",
+    "c4",
+    "lambda1",
+    "lambda2",
+    "lambda3",
+    "lambda4",
+    "k1",
+    "k2",
+    "k3",
+    "k4",
+    "ell1",
+    "ell2",
+    "n1",
+    "n2",
+    "gamma1",
+    "gamma2",
+    "rho1",
+    "rho2",
+    "eta1",
+    "eta2",
+    "eta3",
+    "eta4",
+    "kp",
+    "ki",
+    "kd",
+    "torque_limit",
+    "anti_windup",
 ];
 
 impl<F: Real> GainSet<F> {
@@ -316,7 +342,12 @@ impl<F: Real> GainSet<F> {
             velocity: ch(&self.velocity),
             balance_estimator: est(&self.balance_estimator),
             velocity_estimator: est(&self.velocity_estimator),
-            eta: [c(self.eta[0]), c(self.eta[1]), c(self.eta[2]), c(self.eta[3])],
+            eta: [
+                c(self.eta[0]),
+                c(self.eta[1]),
+                c(self.eta[2]),
+                c(self.eta[3]),
+            ],
             pid: PidGains {
                 kp: c(self.pid.kp),
                 ki: c(self.pid.ki),

@@ -38,11 +38,11 @@ pub mod real;
 pub mod surface;
 pub mod uesmc;
 
+pub use controller::{Controller, ControllerConfig, Measurement, Output};
 pub use gains::{GainSet, Preset};
+pub use nnsmc::Nnsmc;
 pub use params::{ParamError, Problem, RobotParams};
+pub use pid::Pid;
 pub use plant::{CoupledTerms, Plant, State, STATES};
 pub use real::Real;
-pub use nnsmc::Nnsmc;
-pub use pid::Pid;
 pub use uesmc::Uesmc;
-pub use controller::{Controller, ControllerConfig, Measurement, Output};

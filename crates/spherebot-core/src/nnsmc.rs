@@ -118,9 +118,9 @@ impl<F: Real> Law<F> for NnsmcLaw<F> {
             let errors = ChannelErrors::of(&m.x, o, m.t, c.channel_velocity(ch), reference);
             let law = sliding_law(&gains, &errors, &t, d_hat);
             // (31a–d): dŴ/dt = η S φ, over one sample.
-            for row in 0..2 {
+            for (row, weights) in w.iter_mut().enumerate() {
                 let rate = c.gains.eta[2 * ch + row] * law.surface * c.period;
-                for (wi, p) in w[row].iter_mut().zip(&phi) {
+                for (wi, p) in weights.iter_mut().zip(&phi) {
                     *wi = *wi + rate * *p;
                 }
             }

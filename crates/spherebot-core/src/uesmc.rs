@@ -83,8 +83,7 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
             est.observe(rates, &t, self.torque[ch]);
             let xi_hat = est.estimate();
             let (reference, clamped) = sub.equilibrium_angle(xi_hat);
-            let errors =
-                ChannelErrors::of(&m.x, o, m.t, c.channel_velocity(ch), reference);
+            let errors = ChannelErrors::of(&m.x, o, m.t, c.channel_velocity(ch), reference);
             let law = sliding_law(&gains, &errors, &t, [t.h1 * xi_hat, t.h2 * xi_hat]);
             let coupling = gains.lambda_shell * t.h1 + gains.lambda_pendulum * t.h2;
             est.commit(rates, &t, law.torque, coupling, law.surface);

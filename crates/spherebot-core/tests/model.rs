@@ -120,7 +120,9 @@ fn explicit_form_equals_cramer_solve_of_mass_matrix_form() {
             worst_plain = worst_plain.max(rel(pdd, pdd_ref).max(rel(qdd, qdd_ref)));
         }
     }
-    println!("explicit vs Cramer: max error/scale {worst:.3e}, max plain relative {worst_plain:.3e}");
+    println!(
+        "explicit vs Cramer: max error/scale {worst:.3e}, max plain relative {worst_plain:.3e}"
+    );
     // Both sides are ~10 roundings of terms bounded by `scale`; the D division
     // costs at most ac/D ≤ 2.6 more: ≲ 60u ≈ 7e-15, 1e-12 leaves ample margin.
     assert!(worst <= 1e-12, "error/scale {worst:e}");
@@ -206,12 +208,18 @@ fn equilibrium_has_zero_accelerations() {
         // ~12·|Ξ|·few u ≈ 1e-14 while the terms themselves are ~20: 1e-12
         // is ~200 ulps of the individual terms.
         let (pdd, qdd) = sub.terms(q, 0.0).accelerations(xi, xi);
-        assert!(pdd.abs() <= 1e-12 && qdd.abs() <= 1e-12, "Ξ={xi}: {pdd:e} {qdd:e}");
+        assert!(
+            pdd.abs() <= 1e-12 && qdd.abs() <= 1e-12,
+            "Ξ={xi}: {pdd:e} {qdd:e}"
+        );
         // The library's own equilibrium angle agrees with asin (same function;
         // up to a few ulps if it computed the ratio differently).
         let (qe, clamped) = sub.equilibrium_angle(xi);
         assert!(!clamped, "Ξ={xi} should not clamp");
-        assert!((qe - q).abs() <= 4.0 * U64 * (1.0 + q.abs()) / q.cos(), "{qe} vs {q}");
+        assert!(
+            (qe - q).abs() <= 4.0 * U64 * (1.0 + q.abs()) / q.cos(),
+            "{qe} vs {q}"
+        );
         // Through the coupled plant, for any constant shell rate: with γ = 0
         // the balance length is l2 = l; ζ = 0 gives l1 = l for Σ_Y likewise.
         let plant = Plant::new(params);
@@ -250,7 +258,8 @@ fn section4_eccentric_torque_gives_thirty_degrees() {
     // The rounded 3.6887 is 1.9e-5 relative larger: q a little above π/6, and
     // the difference is the derivative 1/(d cos q) times the torque offset.
     let (q_rounded, _) = Subsystem::new(&params, l).equilibrium_angle(3.6887);
-    let predicted = (3.6887 - xi_x) / (params.pendulum_mass * params.gravity * l)
+    let predicted = (3.6887 - xi_x)
+        / (params.pendulum_mass * params.gravity * l)
         / core::f64::consts::FRAC_PI_6.cos();
     // Second-order term of asin is ~δ²·tan/2 ≈ 1e-10 for δ = 2e-5.
     assert!(((q_rounded - q) - predicted).abs() < 1e-9);
@@ -327,7 +336,10 @@ fn projected_lengths_satisfy_constraint_14() {
             .max(rel(l1, l1_ref) * (1.0 - s * s))
             .max(rel(l2, l2_ref) * (1.0 - s * s));
         // Same 1/(1 − s²) amplification of the library's N; ~half of it after √.
-        assert!(rel(l1, l1_ref) <= tol && rel(l2, l2_ref) <= tol, "ζ={zeta} γ={gamma}");
+        assert!(
+            rel(l1, l1_ref) <= tol && rel(l2, l2_ref) <= tol,
+            "ζ={zeta} γ={gamma}"
+        );
     }
     println!(
         "(14): line 1 max rel {worst1:.3e}; line 2 max rel·(1−s²) {worst2:.3e}; \
@@ -446,7 +458,10 @@ fn plant_distinguishes_l1_from_l2() {
     let p = projected_lengths(params.pendulum_length, x[2], x[6]);
     assert!((p.velocity - p.balance).abs() > 0.01 * params.pendulum_length);
     let ((wrong, _), (scale, _)) = cramer(&params, p.velocity, x[2], x[3], 0.5, 0.2);
-    assert!((f[1] - wrong).abs() / scale > 1e-3, "l1/l2 indistinguishable here");
+    assert!(
+        (f[1] - wrong).abs() / scale > 1e-3,
+        "l1/l2 indistinguishable here"
+    );
 }
 
 #[test]

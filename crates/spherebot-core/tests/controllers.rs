@@ -1,0 +1,232 @@
+//! Controller properties that need no simulator: the equilibrium of (16),
+//! and no panic / no non-finite torque on any measurement.
+
+use proptest::prelude::*;
+use spherebot_core::controller::{Controller, ControllerConfig, Measurement};
+use spherebot_core::model::Subsystem;
+use spherebot_core::projection::projected_lengths;
+use spherebot_core::{GainSet, Nnsmc, Pid, Plant, Preset, Real, RobotParams, Uesmc};
+
+const XI_X: f64 = 3.0 * 9.81 * 47.0 / 375.0;
+const XI_Y: f64 = 0.5;
+
+fn config<F: Real>(preset: Preset, period: f64) -> ControllerConfig<F> {
+    ControllerConfig::section4(GainSet::preset(preset), F::of(period))
+}
+
+/// All three controllers, boxed behind the trait.
+fn all<F: Real>(preset: Preset) -> Vec<Box<dyn Controller<F>>> {
+    let c = config::<F>(preset, 1e-4);
+    vec![
+        Box::new(Uesmc::new(c).unwrap()),
+        Box::new(Nnsmc::new(c).unwrap()),
+        Box::new(Pid::new(c).unwrap()),
+    ]
+}
+
+/// The coupled reference of (16) with the true Ξ: sin x3 = Ξx/(mp g l2),
+/// sin x7 = Ξy/(mp g l1), with l1, l2 from (14) at (x3, x7). Solved by
+/// fixed-point iteration (a contraction: l1, l2 change by < 4 % over the range).
+fn reference(params: &RobotParams<f64>, xi: [f64; 2]) -> (f64, f64) {
+    let (mut x3, mut x7) = (0.0, 0.0);
+    for _ in 0..100 {
+        let l = projected_lengths(params.pendulum_length, x3, x7);
+        let mg = params.pendulum_mass * params.gravity;
+        x3 = (xi[0] / (mg * l.balance)).asin();
+        x7 = (xi[1] / (mg * l.velocity)).asin();
+    }
+    (x3, x7)
+}
+
+/// (16) with Ξ̂ = Ξ is an equilibrium of the closed loop: at x = x_d the
+/// surfaces vanish, (29) gives τ = Ξ, and the plant's accelerations are zero.
+#[test]
+fn uesmc_reference_with_exact_estimate_is_an_equilibrium() {
+    let params = RobotParams::<f64>::section4();
+    let (x3, x7) = reference(&params, [XI_X, XI_Y]);
+    // Section 4: Ξx/(mp g l) = 0.5, so with γ ≠ 0 (l2 < l) x3d is a little above π/6.
+    assert!(x3 > std::f64::consts::FRAC_PI_6 && x3 < 0.53, "x3d = {x3}");
+    let mut c = config::<f64>(Preset::Paper, 1e-4);
+    c.initial_estimate = [XI_X, XI_Y];
+    let mut ctrl = Uesmc::new(c).unwrap();
+    let plant = Plant::new(params);
+    for k in 0..50 {
+        let t = k as f64 * 1e-4;
+        let x = [0.0, 0.0, x3, 0.0, 0.5 * t, 0.5, x7, 0.0];
+        let out = ctrl.update(&Measurement {
+            t,
+            x,
+            true_disturbance: [XI_X, XI_Y],
+        });
+        let d = out.diagnostics;
+        // Tolerances: a few ulps of the O(1) terms in (7) and (29).
+        assert!((out.torque[0] - XI_X).abs() < 1e-12, "{:?}", out.torque);
+        assert!((out.torque[1] - XI_Y).abs() < 1e-12, "{:?}", out.torque);
+        assert!(d.sliding.iter().all(|s| s.abs() < 1e-12), "{:?}", d.sliding);
+        assert!((d.estimate[0] - XI_X).abs() < 1e-12 && (d.estimate[1] - XI_Y).abs() < 1e-12);
+        assert!((d.pendulum_reference[0] - x3).abs() < 1e-12);
+        assert!((d.pendulum_reference[1] - x7).abs() < 1e-12);
+        let xdot = plant.derivative(&x, out.torque, [XI_X, XI_Y]);
+        for i in [1, 3, 5, 7] {
+            assert!(xdot[i].abs() < 1e-10, "x{}' = {}", i + 1, xdot[i]);
+        }
+    }
+}
+
+/// The multiplied form of (29) makes Ṡx = −k1 sgn Sx − k2 Sx + (λ1h1 + λ2h2)Ξ̃
+/// (the identity in the proof (30)) at any state, also where β1 = 0.
+#[test]
+fn sliding_law_gives_the_reaching_dynamics_of_the_proof() {
+    use spherebot_core::surface::{sliding_law, ChannelErrors};
+    let params = RobotParams::<f64>::section4();
+    let g = GainSet::<f64>::paper();
+    let sub = Subsystem::new(&params, params.pendulum_length);
+    // β1 = 0 where cos q = c/b = l/R (q ≈ 1.0 rad): (20) is singular there.
+    let q_singular = (params.pendulum_length / params.shell_radius).acos();
+    for &(q, qd, pd, p) in &[
+        (0.3, 0.2, -0.4, 0.7),
+        (q_singular, -0.5, 1.0, -2.0),
+        (-0.8, 1.5, 0.0, 0.1),
+    ] {
+        let terms = sub.terms(q, qd);
+        let xi_hat = 2.0;
+        let xi = 3.0;
+        let e = ChannelErrors {
+            shell: p,
+            shell_rate: pd,
+            pendulum: q - 0.1,
+            pendulum_rate: qd,
+        };
+        let law = sliding_law(
+            &g.balance,
+            &e,
+            &terms,
+            [terms.h1 * xi_hat, terms.h2 * xi_hat],
+        );
+        let (pdd, qdd) = terms.accelerations(law.torque, xi);
+        let b = &g.balance;
+        let s_dot =
+            b.lambda_shell * (b.c_shell * pd + pdd) + b.lambda_pendulum * (b.c_pendulum * qd + qdd);
+        let expected = -b.k_switch * law.surface.signum() - b.k_linear * law.surface
+            + (b.lambda_shell * terms.h1 + b.lambda_pendulum * terms.h2) * (xi - xi_hat);
+        // Relative to the O(10) size of the terms that cancel.
+        assert!(
+            (s_dot - expected).abs() < 1e-10 * (1.0 + expected.abs()),
+            "q={q}: {s_dot} vs {expected}"
+        );
+        assert!(law.torque.is_finite());
+    }
+}
+
+fn bad_values() -> [f64; 5] {
+    [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300]
+}
+
+/// Every measurement field (t, x1..x8, Ξx, Ξy) set to NaN, ±inf, ±1e300: no
+/// panic, the torque is finite, and a following good sample is handled again.
+fn no_panic_on_bad_fields<F: Real>() {
+    for preset in Preset::ALL {
+        for mut ctrl in all::<F>(preset) {
+            let good = |t: f64| Measurement {
+                t: F::of(t),
+                x: [0.1, 0.0, 0.2, 0.0, 0.0, 0.0, 0.05, 0.0].map(F::of),
+                true_disturbance: [XI_X, XI_Y].map(F::of),
+            };
+            let first = ctrl.update(&good(0.0));
+            assert!(first.torque.iter().all(|v| v.is_finite()));
+            for field in 0..11 {
+                for bad in bad_values() {
+                    let mut m = good(1e-4);
+                    let v = F::of(bad);
+                    match field {
+                        0 => m.t = v,
+                        1..=8 => m.x[field - 1] = v,
+                        _ => m.true_disturbance[field - 9] = v,
+                    }
+                    let out = ctrl.update(&m);
+                    assert!(
+                        out.torque.iter().all(|v| v.is_finite()),
+                        "field {field} = {bad}: {:?}",
+                        out.torque
+                    );
+                    if !bad.is_finite() || !v.is_finite() {
+                        assert!(out.diagnostics.faults.held(), "field {field} = {bad}");
+                    }
+                }
+            }
+            let after = ctrl.update(&good(2e-4));
+            assert!(after.torque.iter().all(|v| v.is_finite()));
+            assert!(!after.diagnostics.faults.held());
+        }
+    }
+}
+
+#[test]
+fn no_panic_and_finite_torque_on_bad_measurements_f64() {
+    no_panic_on_bad_fields::<f64>();
+}
+
+#[test]
+fn no_panic_and_finite_torque_on_bad_measurements_f32() {
+    no_panic_on_bad_fields::<f32>();
+}
+
+/// A held output is the last good one.
+#[test]
+fn a_non_finite_measurement_holds_the_last_output() {
+    let mut ctrl = Uesmc::new(config::<f64>(Preset::Corrected, 1e-3)).unwrap();
+    let m = Measurement {
+        t: 0.0,
+        x: [0.1, 0.0, 0.2, 0.0, 0.0, 0.0, 0.05, 0.0],
+        true_disturbance: [0.0; 2],
+    };
+    let good = ctrl.update(&m);
+    let mut bad = m;
+    bad.t = 1e-3;
+    bad.x[3] = f64::NAN;
+    let held = ctrl.update(&bad);
+    assert_eq!(held.torque, good.torque);
+    assert!(held.diagnostics.faults.non_finite_input);
+}
+
+#[test]
+fn invalid_configuration_is_an_error_naming_the_field() {
+    let mut c = config::<f64>(Preset::Paper, 1e-4);
+    c.period = 0.0;
+    assert_eq!(Uesmc::new(c).unwrap_err().field, "control_period");
+    let mut c = config::<f64>(Preset::Paper, 1e-4);
+    c.params.shell_mass = -1.0;
+    assert_eq!(Nnsmc::new(c).unwrap_err().field, "shell_mass");
+    let mut c = config::<f64>(Preset::Paper, 1e-4);
+    c.gains.velocity.k_linear = f64::NAN;
+    assert_eq!(Pid::new(c).unwrap_err().field, "k4");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+    /// Arbitrary finite or non-finite measurements, repeated on one controller.
+    #[test]
+    fn any_measurement_gives_a_finite_torque(
+        xs in proptest::collection::vec(prop_oneof![
+            4 => -10.0f64..10.0,
+            1 => proptest::num::f64::ANY,
+        ], 11 * 4),
+        kind in 0usize..3,
+    ) {
+        let mut ctrl = all::<f64>(Preset::Corrected).swap_remove(kind);
+        for chunk in xs.chunks(11) {
+            let mut x = [0.0; 8];
+            x.copy_from_slice(&chunk[1..9]);
+            let out = ctrl.update(&Measurement { t: chunk[0], x, true_disturbance: [chunk[9], chunk[10]] });
+            prop_assert!(out.torque.iter().all(|v| v.is_finite()));
+        }
+        let mut ctrl32 = all::<f32>(Preset::Paper).swap_remove(kind);
+        for chunk in xs.chunks(11) {
+            let c: Vec<f32> = chunk.iter().map(|v| *v as f32).collect();
+            let mut x = [0.0f32; 8];
+            x.copy_from_slice(&c[1..9]);
+            let out = ctrl32.update(&Measurement { t: c[0], x, true_disturbance: [c[9], c[10]] });
+            prop_assert!(out.torque.iter().all(|v| v.is_finite()));
+        }
+    }
+}
