@@ -87,6 +87,11 @@ impl<F: Real> Plant<F> {
     }
 
     /// The sum of the two subsystems' mechanical energies at the current l1, l2.
+    ///
+    /// Not an invariant of the coupled plant: the projection counts the
+    /// pendulum's height in both planes (V = −mp g l2 cos ζ − mp g l1 cos γ), so
+    /// it changes even with τ = Ξ = 0. Each planar subsystem with frozen L
+    /// conserves its own [`Subsystem::energy`] exactly.
     pub fn energy(&self, x: &State<F>) -> F {
         let t = CoupledTerms::at(&self.params, x);
         t.balance.energy(x[1], x[2], x[3]) + t.velocity.energy(x[5], x[6], x[7])
