@@ -3,8 +3,8 @@
 
 use crate::integrator::rk4_step;
 use crate::scenario::{ControllerKind, Scenario};
-use spherebot_core::controller::{Controller, ControllerConfig, Measurement, Output};
-use spherebot_core::{GainSet, Nnsmc, ParamError, Pid, Plant, Real, State, Uesmc};
+use spherebot_core::controller::{Controller, ControllerConfig, Faults, Measurement, Output};
+use spherebot_core::{CoupledTerms, GainSet, Nnsmc, ParamError, Pid, Plant, Real, State, Uesmc};
 
 /// The controller of a run, in float type `F`.
 #[derive(Clone, Debug)]
@@ -59,7 +59,7 @@ impl<F: Real> AnyController<F> {
     }
 }
 
-/// One logged instant.
+/// One instant of a run: logged every `output_period`, observed every step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Row {
     /// t, s.
@@ -72,8 +72,13 @@ pub struct Row {
     pub disturbance: [f64; 2],
     /// The controller's (Ξ̂x, Ξ̂y); the true values for controllers without estimate.
     pub estimate: [f64; 2],
-    /// The controller's pendulum references (x3d, x7d) of (16), rad.
+    /// The controller's pendulum references (x3d, x7d) of (16), rad; the
+    /// true-Ξ references for the open loop.
     pub pendulum_reference: [f64; 2],
+    /// The pendulum angles of (16) with the TRUE Ξ at the current l1, l2, rad.
+    pub true_reference: [f64; 2],
+    /// Guards the controller reported at its last sample.
+    pub faults: Faults,
 }
 
 /// Why a run stopped early.
@@ -87,7 +92,11 @@ pub struct Divergence {
 
 impl std::fmt::Display for Divergence {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "simulation stopped at t = {:.4} s: {}", self.t, self.reason)
+        write!(
+            f,
+            "simulation stopped at t = {:.4} s: {}",
+            self.t, self.reason
+        )
     }
 }
 
@@ -98,6 +107,10 @@ pub struct RunLog {
     pub rows: Vec<Row>,
     /// `Some` when the run stopped early.
     pub diverged: Option<Divergence>,
+    /// Controller samples at which the asin guard of (16) fired.
+    pub asin_clamps: u64,
+    /// Controller samples at which the output was held (non-finite numbers).
+    pub faults: u64,
 }
 
 /// Runs a scenario with an `f64` controller (the scenario must have been
@@ -109,74 +122,109 @@ pub fn simulate(scenario: &Scenario) -> RunLog {
 /// Runs a scenario with the controller computing in `F` (`f32` for the
 /// embedded twin); the plant is always integrated in `f64`.
 pub fn simulate_as<F: Real>(scenario: &Scenario) -> RunLog {
+    let steps_per_output = (scenario.output_period / scenario.step).round().max(1.0) as u64;
+    let mut rows = Vec::new();
+    let mut k = 0u64;
+    let mut log = simulate_observed::<F>(scenario, |row| {
+        if k % steps_per_output == 0 {
+            rows.push(*row);
+        }
+        k += 1;
+    });
+    log.rows = rows;
+    log
+}
+
+/// Runs a scenario and calls `observe` at every integration step (t = 0,
+/// step, 2·step, … through `duration`, or up to the divergence), with the
+/// torque held over the step that follows. The returned log has no rows:
+/// the observer decides what to keep (see [`simulate_as`]).
+pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&Row)) -> RunLog {
     let s = scenario;
+    let mut log = RunLog {
+        rows: Vec::new(),
+        diverged: None,
+        asin_clamps: 0,
+        faults: 0,
+    };
     let mut controller = match AnyController::<F>::from_scenario(s) {
         Ok(c) => c,
         Err(e) => {
-            return RunLog {
-                rows: Vec::new(),
-                diverged: Some(Divergence {
-                    t: 0.0,
-                    reason: format!("controller configuration: {e}"),
-                }),
-            }
+            log.diverged = Some(Divergence {
+                t: 0.0,
+                reason: format!("controller configuration: {e}"),
+            });
+            return log;
         }
     };
     let plant = Plant::new(s.robot);
     let steps_per_control = (s.control_period / s.step).round().max(1.0) as u64;
-    let steps_per_output = (s.output_period / s.step).round().max(1.0) as u64;
     let total_steps = (s.duration / s.step).round() as u64;
     let xi = |t: f64| [s.eccentric_torque.at(t), s.rolling_friction.at(t)];
 
     let mut x = s.initial;
     let mut torque = [0.0; 2];
-    let mut estimate = xi(0.0);
+    let mut estimate = [0.0; 2];
     let mut pendulum_reference = [0.0; 2];
-    let mut rows = Vec::with_capacity((total_steps / steps_per_output + 1) as usize);
-    let mut diverged = None;
+    let mut faults = Faults::default();
     for k in 0..=total_steps {
         let t = k as f64 * s.step;
+        let disturbance = xi(t);
+        let true_reference = true_reference(&plant, &x, disturbance);
         if k % steps_per_control == 0 {
-            let d = xi(t);
             let m = Measurement {
                 t: F::of(t),
                 x: x.map(F::of),
-                true_disturbance: d.map(F::of),
+                true_disturbance: disturbance.map(F::of),
             };
             match controller.update(&m) {
                 Some(out) => {
+                    let d = out.diagnostics;
                     torque = out.torque.map(F::to_f64_lossy);
-                    estimate = out.diagnostics.estimate.map(F::to_f64_lossy);
-                    pendulum_reference = out.diagnostics.pendulum_reference.map(F::to_f64_lossy);
+                    estimate = d.estimate.map(F::to_f64_lossy);
+                    pendulum_reference = d.pendulum_reference.map(F::to_f64_lossy);
+                    faults = d.faults;
+                    log.asin_clamps += u64::from(faults.asin_clamp[0] || faults.asin_clamp[1]);
+                    log.faults += u64::from(faults.held());
                 }
                 None => {
-                    estimate = d;
+                    estimate = disturbance;
+                    pendulum_reference = true_reference;
                 }
             }
         }
-        if k % steps_per_output == 0 {
-            rows.push(Row {
-                t,
-                x,
-                torque,
-                disturbance: xi(t),
-                estimate,
-                pendulum_reference,
-            });
-        }
+        observe(&Row {
+            t,
+            x,
+            torque,
+            disturbance,
+            estimate,
+            pendulum_reference,
+            true_reference,
+            faults,
+        });
         if k == total_steps {
             break;
         }
         x = rk4_step(t, &x, s.step, |t, x| plant.derivative(x, torque, xi(t)));
         if let Some(reason) = bad_state(&x) {
-            diverged = Some(Divergence {
+            log.diverged = Some(Divergence {
                 t: t + s.step,
                 reason,
             });
             break;
         }
     }
-    RunLog { rows, diverged }
+    log
+}
+
+/// (x3, x7) of (16) with the true Ξ at the current l1, l2 (clamped to ±π/2).
+fn true_reference(plant: &Plant<f64>, x: &State<f64>, disturbance: [f64; 2]) -> [f64; 2] {
+    let terms = CoupledTerms::at(&plant.params, x);
+    [
+        terms.balance.equilibrium_angle(disturbance[0]).0,
+        terms.velocity.equilibrium_angle(disturbance[1]).0,
+    ]
 }
 
 /// `Some(reason)` when the state is non-finite or a pendulum angle has left
@@ -185,7 +233,10 @@ fn bad_state(x: &State<f64>) -> Option<String> {
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Some(format!("state x{} is not finite", i + 1));
     }
-    for (i, name) in [(2, "x3 (balance pendulum angle ζ)"), (6, "x7 (velocity pendulum angle γ)")] {
+    for (i, name) in [
+        (2, "x3 (balance pendulum angle ζ)"),
+        (6, "x7 (velocity pendulum angle γ)"),
+    ] {
         if x[i].abs() >= std::f64::consts::FRAC_PI_2 {
             return Some(format!(
                 "{name} = {:.4} rad left (-pi/2, pi/2), where the projection (14) holds",

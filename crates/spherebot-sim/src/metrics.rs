@@ -1,0 +1,398 @@
+//! Metrics of one run, accumulated at every integration step (not from the
+//! CSV rows), written as `metrics.json`.
+//!
+//! Integrals (IAE, total variation) use the trapezoid rule over the steps.
+
+use crate::run::{Divergence, Row};
+use serde::Serialize;
+
+/// Half-width of the band around x1d = 0 used for `settle_x1`, rad.
+pub const X1_BAND: f64 = 0.01;
+/// Half-width of the band around θ̇d used for `settle_e6`, as a fraction of |θ̇d|.
+pub const E6_BAND_FRACTION: f64 = 0.05;
+/// The time after which the `_after_6s` metrics are taken: the first friction ramp (section 4).
+pub const RAMP_START: f64 = 6.0;
+
+/// `diverged` in `metrics.json`: `false`, or the time and reason.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum DivergedField {
+    /// The run went through (always `false`).
+    No(bool),
+    /// The run stopped early.
+    Yes {
+        /// When, s.
+        t: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The metrics of one run, SI units; `None` is written as `null`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// ∫|x1| dt, rad·s.
+    pub iae_x1: f64,
+    /// x1 at the end, rad.
+    pub x1_final: f64,
+    /// min x1, rad.
+    pub x1_min: f64,
+    /// max x1, rad.
+    pub x1_max: f64,
+    /// Time after which |x1| ≤ 0.01 rad for good (its last entry into the
+    /// band); 0 if it never left; null if it is outside at the end.
+    pub settle_x1: Option<f64>,
+    /// ∫|e6| dt with e6 = x6 − θ̇d, rad.
+    pub iae_e6: f64,
+    /// ∫_{t ≥ 6 s} |e6| dt, rad.
+    pub iae_e6_after_6s: f64,
+    /// e6 at the end, rad/s.
+    pub e6_final: f64,
+    /// max_{t ≥ 6 s} |e6|, rad/s.
+    pub max_abs_e6_after_6s: f64,
+    /// As `settle_x1`, for |e6| ≤ 5 % of |θ̇d|, s.
+    pub settle_e6: Option<f64>,
+    /// x3 − x3* at the end, x3* the equilibrium angle of (16) with the TRUE Ξx, rad.
+    pub x3_err_final: f64,
+    /// x7 − x7* at the end (true Ξy), rad.
+    pub x7_err_final: f64,
+    /// ∫|x3 − x3*| dt, rad·s.
+    pub iae_x3_err: f64,
+    /// ∫|x7 − x7*| dt, rad·s.
+    pub iae_x7_err: f64,
+    /// Ξ̂x − Ξx at the end, N·m (null without an estimator).
+    pub xi_x_err_final: Option<f64>,
+    /// Ξ̂y − Ξy at the end, N·m.
+    pub xi_y_err_final: Option<f64>,
+    /// ∫|Ξ̂x − Ξx| dt, N·m·s.
+    pub iae_xi_x_err: Option<f64>,
+    /// ∫|Ξ̂y − Ξy| dt, N·m·s.
+    pub iae_xi_y_err: Option<f64>,
+    /// max |Ξ̂y − Ξy|, N·m.
+    pub max_abs_xi_y_err: Option<f64>,
+    /// max |τx|, N·m.
+    pub max_abs_tau_x: f64,
+    /// max |τy|, N·m.
+    pub max_abs_tau_y: f64,
+    /// Total variation of τx per second, Σ|Δτx| / duration, N·m/s: the chattering measure.
+    pub tv_tau_x: f64,
+    /// Total variation of τy per second, N·m/s.
+    pub tv_tau_y: f64,
+    /// Controller samples at which the asin guard of (16) fired.
+    pub asin_clamps: u64,
+    /// Controller samples at which the output was held.
+    pub faults: u64,
+    /// `false`, or the time and reason the run stopped.
+    pub diverged: DivergedField,
+}
+
+/// The names of every key of `metrics.json`, in order.
+pub const METRIC_NAMES: [&str; 26] = [
+    "iae_x1",
+    "x1_final",
+    "x1_min",
+    "x1_max",
+    "settle_x1",
+    "iae_e6",
+    "iae_e6_after_6s",
+    "e6_final",
+    "max_abs_e6_after_6s",
+    "settle_e6",
+    "x3_err_final",
+    "x7_err_final",
+    "iae_x3_err",
+    "iae_x7_err",
+    "xi_x_err_final",
+    "xi_y_err_final",
+    "iae_xi_x_err",
+    "iae_xi_y_err",
+    "max_abs_xi_y_err",
+    "max_abs_tau_x",
+    "max_abs_tau_y",
+    "tv_tau_x",
+    "tv_tau_y",
+    "asin_clamps",
+    "faults",
+    "diverged",
+];
+
+/// ∫|v| dt by the trapezoid rule over samples that arrive one by one.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Iae {
+    last: Option<(f64, f64)>,
+    /// The integral so far.
+    pub value: f64,
+}
+
+impl Iae {
+    /// Adds the sample v(t).
+    pub fn push(&mut self, t: f64, v: f64) {
+        let a = v.abs();
+        if let Some((t0, a0)) = self.last {
+            self.value += 0.5 * (a0 + a) * (t - t0);
+        }
+        self.last = Some((t, a));
+    }
+}
+
+/// The time after which |v| ≤ band for good.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Settle {
+    /// Time of the first sample inside the band after the last one outside.
+    entered: Option<f64>,
+    outside_now: bool,
+}
+
+impl Settle {
+    /// Adds the sample v(t).
+    pub fn push(&mut self, t: f64, v: f64, band: f64) {
+        let outside = v.abs() > band;
+        if outside {
+            self.entered = None;
+        } else if self.outside_now || self.entered.is_none() {
+            self.entered = Some(t);
+        }
+        self.outside_now = outside;
+    }
+
+    /// The settling time; `None` if outside at the last sample.
+    pub fn time(&self) -> Option<f64> {
+        if self.outside_now {
+            None
+        } else {
+            self.entered
+        }
+    }
+}
+
+/// Builds [`Metrics`] from the rows of every integration step.
+#[derive(Clone, Debug)]
+pub struct Accumulator {
+    reference_velocity: f64,
+    has_estimate: bool,
+    start: Option<f64>,
+    last: Option<Row>,
+    iae_x1: Iae,
+    x1_range: (f64, f64),
+    settle_x1: Settle,
+    iae_e6: Iae,
+    iae_e6_after: Iae,
+    max_e6_after: f64,
+    settle_e6: Settle,
+    iae_x3: Iae,
+    iae_x7: Iae,
+    iae_xi: [Iae; 2],
+    max_xi_y: f64,
+    max_tau: [f64; 2],
+    tv_tau: [f64; 2],
+}
+
+impl Accumulator {
+    /// For a run with shell-rate reference θ̇d = `reference_velocity`;
+    /// `has_estimate` is false for controllers without an estimator (PID, none).
+    pub fn new(reference_velocity: f64, has_estimate: bool) -> Self {
+        Self {
+            reference_velocity,
+            has_estimate,
+            start: None,
+            last: None,
+            iae_x1: Iae::default(),
+            x1_range: (f64::INFINITY, f64::NEG_INFINITY),
+            settle_x1: Settle::default(),
+            iae_e6: Iae::default(),
+            iae_e6_after: Iae::default(),
+            max_e6_after: 0.0,
+            settle_e6: Settle::default(),
+            iae_x3: Iae::default(),
+            iae_x7: Iae::default(),
+            iae_xi: [Iae::default(); 2],
+            max_xi_y: 0.0,
+            max_tau: [0.0; 2],
+            tv_tau: [0.0; 2],
+        }
+    }
+
+    /// Adds one integration step's row.
+    pub fn push(&mut self, r: &Row) {
+        let t = r.t;
+        self.start.get_or_insert(t);
+        let x1 = r.x[0];
+        self.iae_x1.push(t, x1);
+        self.x1_range = (self.x1_range.0.min(x1), self.x1_range.1.max(x1));
+        self.settle_x1.push(t, x1, X1_BAND);
+        let e6 = r.x[5] - self.reference_velocity;
+        self.iae_e6.push(t, e6);
+        if t >= RAMP_START {
+            self.iae_e6_after.push(t, e6);
+            self.max_e6_after = self.max_e6_after.max(e6.abs());
+        }
+        let band = E6_BAND_FRACTION * self.reference_velocity.abs();
+        self.settle_e6.push(t, e6, band);
+        self.iae_x3.push(t, r.x[2] - r.true_reference[0]);
+        self.iae_x7.push(t, r.x[6] - r.true_reference[1]);
+        for i in 0..2 {
+            self.iae_xi[i].push(t, r.estimate[i] - r.disturbance[i]);
+            self.max_tau[i] = self.max_tau[i].max(r.torque[i].abs());
+            if let Some(prev) = &self.last {
+                self.tv_tau[i] += (r.torque[i] - prev.torque[i]).abs();
+            }
+        }
+        self.max_xi_y = self.max_xi_y.max((r.estimate[1] - r.disturbance[1]).abs());
+        self.last = Some(*r);
+    }
+
+    /// The metrics, with the run's counters and divergence.
+    pub fn finish(&self, asin_clamps: u64, faults: u64, diverged: Option<&Divergence>) -> Metrics {
+        let last = self.last.unwrap_or(Row {
+            t: 0.0,
+            x: [f64::NAN; 8],
+            torque: [0.0; 2],
+            disturbance: [0.0; 2],
+            estimate: [0.0; 2],
+            pendulum_reference: [0.0; 2],
+            true_reference: [0.0; 2],
+            faults: Default::default(),
+        });
+        let span = last.t - self.start.unwrap_or(0.0);
+        let per_second = |v: f64| if span > 0.0 { v / span } else { 0.0 };
+        let est = |v: f64| self.has_estimate.then_some(v);
+        Metrics {
+            iae_x1: self.iae_x1.value,
+            x1_final: last.x[0],
+            x1_min: self.x1_range.0,
+            x1_max: self.x1_range.1,
+            settle_x1: self.settle_x1.time(),
+            iae_e6: self.iae_e6.value,
+            iae_e6_after_6s: self.iae_e6_after.value,
+            e6_final: last.x[5] - self.reference_velocity,
+            max_abs_e6_after_6s: self.max_e6_after,
+            settle_e6: self.settle_e6.time(),
+            x3_err_final: last.x[2] - last.true_reference[0],
+            x7_err_final: last.x[6] - last.true_reference[1],
+            iae_x3_err: self.iae_x3.value,
+            iae_x7_err: self.iae_x7.value,
+            xi_x_err_final: est(last.estimate[0] - last.disturbance[0]),
+            xi_y_err_final: est(last.estimate[1] - last.disturbance[1]),
+            iae_xi_x_err: est(self.iae_xi[0].value),
+            iae_xi_y_err: est(self.iae_xi[1].value),
+            max_abs_xi_y_err: est(self.max_xi_y),
+            max_abs_tau_x: self.max_tau[0],
+            max_abs_tau_y: self.max_tau[1],
+            tv_tau_x: per_second(self.tv_tau[0]),
+            tv_tau_y: per_second(self.tv_tau[1]),
+            asin_clamps,
+            faults,
+            diverged: match diverged {
+                None => DivergedField::No(false),
+                Some(d) => DivergedField::Yes {
+                    t: d.t,
+                    reason: d.reason.clone(),
+                },
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn samples(h: f64, end: f64) -> impl Iterator<Item = f64> {
+        (0..=((end / h).round() as usize)).map(move |k| k as f64 * h)
+    }
+
+    /// ∫₀² |t − 1| dt = 1 exactly (the trapezoid rule is exact on each linear
+    /// piece when a sample falls on the kink at t = 1).
+    #[test]
+    fn iae_of_a_ramp_is_exact() {
+        let mut iae = Iae::default();
+        for t in samples(0.01, 2.0) {
+            iae.push(t, t - 1.0);
+        }
+        assert!((iae.value - 1.0).abs() < 1e-12, "{}", iae.value);
+    }
+
+    /// A step of height 2 at t = 1 on [0, 3]: IAE = 4 up to one step's
+    /// trapezoid at the jump (h·2/2); settles (into |v| ≤ 0.01) never — it
+    /// ends outside; a step down to 0 settles at the step.
+    #[test]
+    fn step_iae_and_settling() {
+        let h = 1e-3;
+        let mut iae = Iae::default();
+        let mut up = Settle::default();
+        let mut down = Settle::default();
+        for t in samples(h, 3.0) {
+            let v = if t >= 1.0 - 1e-12 { 2.0 } else { 0.0 };
+            iae.push(t, v);
+            up.push(t, v, 0.01);
+            down.push(t, 2.0 - v, 0.01);
+        }
+        assert!((iae.value - 4.0).abs() <= h + 1e-9, "{}", iae.value);
+        assert_eq!(up.time(), None);
+        assert!((down.time().unwrap() - 1.0).abs() <= h);
+    }
+
+    /// e^(−t/τ): IAE over [0, T] is τ(1 − e^(−T/τ)); it enters |v| ≤ 0.01 at τ ln 100.
+    #[test]
+    fn decaying_exponential_iae_and_settling() {
+        let tau = 0.7;
+        let h = 1e-4;
+        let end = 10.0;
+        let mut iae = Iae::default();
+        let mut settle = Settle::default();
+        for t in samples(h, end) {
+            let v = (-t / tau).exp();
+            iae.push(t, v);
+            settle.push(t, v, 0.01);
+        }
+        let exact = tau * (1.0 - (-end / tau).exp());
+        // Trapezoid error h²/12·∫|v''| = h²/(12τ) ≈ 1.2e-9.
+        assert!((iae.value - exact).abs() < 2e-9, "{} vs {exact}", iae.value);
+        let ts = tau * 100f64.ln();
+        assert!(
+            (settle.time().unwrap() - ts).abs() <= h,
+            "{:?} vs {ts}",
+            settle.time()
+        );
+    }
+
+    /// A signal that never leaves the band settles at the first sample.
+    #[test]
+    fn always_inside_settles_at_the_start() {
+        let mut s = Settle::default();
+        for t in samples(0.1, 1.0) {
+            s.push(t, 0.001, 0.01);
+        }
+        assert_eq!(s.time(), Some(0.0));
+    }
+
+    /// Total variation of a square wave τ = ±1 switching 10 times in 1 s is 20 N·m/s.
+    #[test]
+    fn total_variation_counts_each_switch() {
+        let mut acc = Accumulator::new(0.0, false);
+        for t in samples(1e-3, 1.0) {
+            let k = (t * 10.0 + 1e-9).floor() as i64;
+            let tau = if k % 2 == 0 { 1.0 } else { -1.0 };
+            acc.push(&Row {
+                t,
+                x: [0.0; 8],
+                torque: [tau, 0.0],
+                disturbance: [0.0; 2],
+                estimate: [0.0; 2],
+                pendulum_reference: [0.0; 2],
+                true_reference: [0.0; 2],
+                faults: Default::default(),
+            });
+        }
+        let m = acc.finish(0, 0, None);
+        assert!((m.tv_tau_x - 20.0).abs() < 1e-9, "{}", m.tv_tau_x);
+        assert_eq!(m.iae_xi_x_err, None);
+        assert_eq!(m.max_abs_tau_x, 1.0);
+        let json = serde_json::to_value(&m).unwrap();
+        for name in METRIC_NAMES {
+            assert!(json.get(name).is_some(), "{name}");
+        }
+        assert_eq!(json["diverged"], serde_json::Value::Bool(false));
+        assert_eq!(json.as_object().unwrap().len(), METRIC_NAMES.len());
+    }
+}
