@@ -126,7 +126,7 @@ pub fn simulate_as<F: Real>(scenario: &Scenario) -> RunLog {
     let mut rows = Vec::new();
     let mut k = 0u64;
     let mut log = simulate_observed::<F>(scenario, |row| {
-        if k % steps_per_output == 0 {
+        if k.is_multiple_of(steps_per_output) {
             rows.push(*row);
         }
         k += 1;
@@ -171,7 +171,7 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
         let t = k as f64 * s.step;
         let disturbance = xi(t);
         let true_reference = true_reference(&plant, &x, disturbance);
-        if k % steps_per_control == 0 {
+        if k.is_multiple_of(steps_per_control) {
             let m = Measurement {
                 t: F::of(t),
                 x: x.map(F::of),
