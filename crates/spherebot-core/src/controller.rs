@@ -143,7 +143,7 @@ impl<F: Real> ControllerConfig<F> {
 /// The arithmetic of one update, on a copy of the controller's state.
 pub(crate) trait Law<F: Real>: Copy {
     /// Computes the output and advances `self` by one sample.
-    fn step(&mut self, m: &Measurement<F>) -> Output<F>;
+    fn step(&mut self, config: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F>;
     /// Called instead of committing a step after a fault: forget whatever
     /// links this sample to the next (e.g. the estimator's last sample).
     fn interrupt(&mut self);
@@ -153,6 +153,7 @@ pub(crate) trait Law<F: Real>: Copy {
 /// when the measurement, the output and the diagnostics are all finite;
 /// otherwise the last output is held and the fault reported.
 pub(crate) fn guarded_update<F: Real, L: Law<F>>(
+    config: &ControllerConfig<F>,
     law: &mut L,
     held: &mut Output<F>,
     m: &Measurement<F>,
@@ -170,7 +171,7 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
         return out;
     }
     let mut next = *law;
-    let out = next.step(m);
+    let out = next.step(config, m);
     let d = &out.diagnostics;
     let finite_output = out.torque.iter().all(|v| v.is_finite())
         && d.estimate.iter().all(|v| v.is_finite())

@@ -65,7 +65,6 @@ pub struct Nnsmc<F> {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct NnsmcLaw<F> {
-    config: ControllerConfig<F>,
     /// Weights per channel: [shell row (V̂h / Ŵh), pendulum row (V̂g / Ŵg)].
     weights: [[[F; NODES]; 2]; 2],
 }
@@ -86,7 +85,6 @@ impl<F: Real> Nnsmc<F> {
         Self {
             config,
             law: NnsmcLaw {
-                config,
                 weights: [[[F::zero(); NODES]; 2]; 2],
             },
             held: Output::default(),
@@ -95,8 +93,7 @@ impl<F: Real> Nnsmc<F> {
 }
 
 impl<F: Real> Law<F> for NnsmcLaw<F> {
-    fn step(&mut self, m: &Measurement<F>) -> Output<F> {
-        let c = &self.config;
+    fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
         let terms = CoupledTerms::at(&c.params, &m.x);
         let mut out = Output::default();
         for ch in 0..2 {
@@ -143,7 +140,7 @@ impl<F: Real> Law<F> for NnsmcLaw<F> {
 
 impl<F: Real> Controller<F> for Nnsmc<F> {
     fn update(&mut self, m: &Measurement<F>) -> Output<F> {
-        guarded_update(&mut self.law, &mut self.held, m)
+        guarded_update(&self.config, &mut self.law, &mut self.held, m)
     }
 
     fn reset(&mut self) {

@@ -30,7 +30,6 @@ pub struct Pid<F> {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct PidLaw<F> {
-    config: ControllerConfig<F>,
     /// ∫(e_shell + e_pend) dt per channel.
     integral: [F; 2],
 }
@@ -46,7 +45,6 @@ impl<F: Real> Pid<F> {
         Self {
             config,
             law: PidLaw {
-                config,
                 integral: [F::zero(); 2],
             },
             held: Output::default(),
@@ -55,8 +53,7 @@ impl<F: Real> Pid<F> {
 }
 
 impl<F: Real> Law<F> for PidLaw<F> {
-    fn step(&mut self, m: &Measurement<F>) -> Output<F> {
-        let c = &self.config;
+    fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
         let g = c.gains.pid;
         let terms = CoupledTerms::at(&c.params, &m.x);
         let mut out = Output::default();
@@ -91,7 +88,7 @@ impl<F: Real> Law<F> for PidLaw<F> {
 
 impl<F: Real> Controller<F> for Pid<F> {
     fn update(&mut self, m: &Measurement<F>) -> Output<F> {
-        guarded_update(&mut self.law, &mut self.held, m)
+        guarded_update(&self.config, &mut self.law, &mut self.held, m)
     }
 
     fn reset(&mut self) {

@@ -30,7 +30,6 @@ pub struct Uesmc<F> {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct UesmcLaw<F> {
-    config: ControllerConfig<F>,
     /// UE of Σ_X (Ξ̂x) and Σ_Y (Ξ̂y).
     estimators: [UncertaintyEstimator<F>; 2],
     /// The torque held since the last sample.
@@ -55,7 +54,6 @@ impl<F: Real> Uesmc<F> {
         Self {
             config,
             law: UesmcLaw {
-                config,
                 estimators,
                 torque: [F::zero(); 2],
             },
@@ -70,8 +68,7 @@ impl<F: Real> Uesmc<F> {
 }
 
 impl<F: Real> Law<F> for UesmcLaw<F> {
-    fn step(&mut self, m: &Measurement<F>) -> Output<F> {
-        let c = &self.config;
+    fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
         let terms = CoupledTerms::at(&c.params, &m.x);
         let mut out = Output::default();
         for ch in 0..2 {
@@ -112,7 +109,7 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
 
 impl<F: Real> Controller<F> for Uesmc<F> {
     fn update(&mut self, m: &Measurement<F>) -> Output<F> {
-        guarded_update(&mut self.law, &mut self.held, m)
+        guarded_update(&self.config, &mut self.law, &mut self.held, m)
     }
 
     fn reset(&mut self) {
