@@ -1,1 +1,208 @@
-fn main(){}
+//! `spherebot`: runs scenarios of the pendulum-driven spherical robot.
+//!
+//! The CLI reads files, calls `spherebot-sim` and writes results; it never
+//! computes physics. Every error is one line `error: ...` on stderr with exit
+//! code 1; a run that diverged still writes its CSV and exits with code 2.
+
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::error::ErrorKind;
+use clap::{Args, Parser, Subcommand};
+use spherebot_core::Preset;
+use spherebot_sim::output::write_trajectory_file;
+use spherebot_sim::run::simulate;
+use spherebot_sim::scenario::{ControllerKind, Scenario};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Simulates the pendulum-driven spherical robot of the UESMC paper.
+///
+/// "Uncertainty Estimator-based Sliding Mode Control for a Novel Spherical
+/// Robot with Cable Transmission Mechanism": the robot model of section 2,
+/// the UESMC controller of section 3 and the NNSMC and PID baselines of
+/// section 4, run from scenario files (see scenarios/).
+#[derive(Parser, Debug)]
+#[command(name = "spherebot", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Runs one scenario and writes DIR/trajectory.csv.
+    ///
+    /// One CSV row every output_period s: t, x1..x8, tau_x, tau_y, xi_x,
+    /// xi_y, xi_hat_x, xi_hat_y, x3d, x7d, at full f64 precision. Prints one
+    /// summary line. Exit code 0 on success, 2 if the simulation diverged (the
+    /// CSV is still written up to that point, the reason goes to stderr), 1 on
+    /// any error (one line "error: ..." on stderr).
+    Simulate(SimulateArgs),
+}
+
+#[derive(Args, Debug)]
+struct SimulateArgs {
+    /// The scenario file (TOML), e.g. scenarios/paper-section-4.toml (required).
+    ///
+    /// Keys it leaves out take the values of the paper's section 4; see
+    /// scenarios/paper-section-4.toml for every key.
+    #[arg(long, value_name = "FILE")]
+    scenario: PathBuf,
+
+    /// Directory for trajectory.csv, created if missing [default: out/<scenario name>].
+    ///
+    /// <scenario name> is the scenario's `name` key.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Controller, replacing the scenario's [controller] kind [default: the scenario's].
+    ///
+    /// none: open loop, τ = 0; uesmc: the paper's controller (section 3);
+    /// nnsmc, pid: the baselines of section 4.
+    #[arg(long, value_name = "KIND", value_parser = controller_kind())]
+    controller: Option<ControllerKind>,
+
+    /// Gain preset, replacing the scenario's [controller] gains [default: the scenario's].
+    ///
+    /// paper: as printed in section 4; corrected: ERRATA's set (n2 = 20,
+    /// c1 = 0.5, k2 = 5, the rest as printed). The scenario's
+    /// [controller.overrides] still apply on top.
+    #[arg(long, value_name = "PRESET", value_parser = gain_preset())]
+    gains: Option<Preset>,
+}
+
+/// `--controller`: one of the names of `ControllerKind::ALL`.
+fn controller_kind() -> impl TypedValueParser<Value = ControllerKind> {
+    PossibleValuesParser::new(ControllerKind::ALL.map(ControllerKind::name)).try_map(|name| {
+        ControllerKind::from_name(&name).ok_or_else(|| format!("unknown controller {name:?}"))
+    })
+}
+
+/// `--gains`: one of the names of `Preset::ALL`.
+fn gain_preset() -> impl TypedValueParser<Value = Preset> {
+    PossibleValuesParser::new(Preset::ALL.map(Preset::name)).try_map(|name| {
+        Preset::from_name(&name).ok_or_else(|| format!("unknown gain preset {name:?}"))
+    })
+}
+
+/// How a command ended, other than success.
+enum Failure {
+    /// One line for `error: ...`; exit code 1.
+    Error(String),
+    /// The run diverged (already reported); exit code 2.
+    Diverged,
+}
+
+fn main() -> ExitCode {
+    // A bug must still end in one line and exit code 1, not a panic report.
+    std::panic::set_hook(Box::new(|info| {
+        report(&format!(
+            "error: internal error: {}",
+            one_line(&info.to_string())
+        ));
+    }));
+    let outcome = std::panic::catch_unwind(run);
+    match outcome {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(Failure::Error(message))) => {
+            report(&format!("error: {}", one_line(&message)));
+            ExitCode::from(1)
+        }
+        Ok(Err(Failure::Diverged)) => ExitCode::from(2),
+        // The hook has printed the one line.
+        Err(_) => ExitCode::from(1),
+    }
+}
+
+fn run() -> Result<(), Failure> {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_failure(&e),
+    };
+    match cli.command {
+        Command::Simulate(args) => simulate_command(&args),
+    }
+}
+
+/// Help and version go to stdout with exit code 0; usage errors become one line.
+fn clap_failure(e: &clap::Error) -> Result<(), Failure> {
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            let _ = e.print();
+            Ok(())
+        }
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand => Err(
+            Failure::Error("no command given (commands: simulate; see 'spherebot --help')".into()),
+        ),
+        _ => {
+            // clap's message: "error: ...", detail lines, a blank line,
+            // "Usage: ..." and "For more information, try '--help'.".
+            let text = e.render().to_string();
+            let message: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .take_while(|l| !l.starts_with("Usage:"))
+                .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+                .collect();
+            let message = message.join(" ");
+            let message = message.strip_prefix("error: ").unwrap_or(&message);
+            Err(Failure::Error(format!(
+                "{message} (see 'spherebot simulate --help')"
+            )))
+        }
+    }
+}
+
+fn simulate_command(args: &SimulateArgs) -> Result<(), Failure> {
+    let mut scenario =
+        Scenario::from_file(&args.scenario).map_err(|e| Failure::Error(e.to_string()))?;
+    if let Some(kind) = args.controller {
+        scenario.controller.kind = kind;
+    }
+    if let Some(preset) = args.gains {
+        scenario.controller.gains = preset;
+    }
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&scenario.name));
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| Failure::Error(format!("cannot create directory {}: {e}", dir.display())))?;
+    let path = dir.join("trajectory.csv");
+
+    let log = simulate(&scenario);
+    write_trajectory_file(&log.rows, &path).map_err(Failure::Error)?;
+
+    let final_t = log.rows.last().map_or(0.0, |r| r.t);
+    // A closed stdout (e.g. `| head -0`) is not worth failing the run for.
+    let _ = writeln!(
+        std::io::stdout(),
+        "{} ({}, {} gains): {} rows, t = 0 to {final_t} s, written to {}",
+        scenario.name,
+        scenario.controller.kind.name(),
+        scenario.controller.gains.name(),
+        log.rows.len(),
+        path.display()
+    );
+    match &log.diverged {
+        Some(divergence) => {
+            report(&one_line(&divergence.to_string()));
+            Err(Failure::Diverged)
+        }
+        None => Ok(()),
+    }
+}
+
+/// Writes one line to stderr (a closed stderr is ignored, never a panic).
+fn report(line: &str) {
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
+/// Collapses a possibly multi-line message into one line.
+fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}

@@ -6,5 +6,9 @@
 
 pub mod disturbance;
 pub mod integrator;
+pub mod metrics;
+pub mod output;
+pub mod reproduce;
 pub mod run;
 pub mod scenario;
+pub mod summary;

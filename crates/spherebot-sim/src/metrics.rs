@@ -3,8 +3,33 @@
 //!
 //! Integrals (IAE, total variation) use the trapezoid rule over the steps.
 
-use crate::run::{Divergence, Row};
+use crate::run::{simulate_observed, Divergence, Row, RunLog};
+use crate::scenario::{ControllerKind, Scenario};
 use serde::Serialize;
+use spherebot_core::Real;
+
+/// Runs a scenario with the controller in `F`, keeping a row every
+/// `output_period` and accumulating the metrics at every step.
+pub fn simulate_with_metrics<F: Real>(scenario: &Scenario) -> (RunLog, Metrics) {
+    let has_estimate = matches!(
+        scenario.controller.kind,
+        ControllerKind::Uesmc | ControllerKind::Nnsmc
+    );
+    let mut acc = Accumulator::new(scenario.reference_velocity, has_estimate);
+    let every = (scenario.output_period / scenario.step).round().max(1.0) as u64;
+    let mut rows = Vec::with_capacity((scenario.duration / scenario.output_period) as usize + 2);
+    let mut k = 0u64;
+    let mut log = simulate_observed::<F>(scenario, |row| {
+        acc.push(row);
+        if k.is_multiple_of(every) {
+            rows.push(*row);
+        }
+        k += 1;
+    });
+    log.rows = rows;
+    let metrics = acc.finish(log.asin_clamps, log.faults, log.diverged.as_ref());
+    (log, metrics)
+}
 
 /// Half-width of the band around x1d = 0 used for `settle_x1`, rad.
 pub const X1_BAND: f64 = 0.01;

@@ -74,3 +74,686 @@ pub struct Scenario {
     /// `[controller]`.
     pub controller: ControllerSpec,
 }
+
+// ---------------------------------------------------------------------------
+// Parsing and validation.
+//
+// The file is deserialized into private `Raw*` structs whose leaves are
+// `Option<Spanned<Value>>`: serde (with `deny_unknown_fields`) catches syntax
+// errors, unknown keys and non-table sections; everything else — types,
+// ranges, consistency — is checked below, where the dotted key and the span
+// (hence the line) of every value are known. A missing key takes the value of
+// `Scenario::section4()`.
+// ---------------------------------------------------------------------------
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::{Spanned, Value};
+
+/// Why a scenario was rejected: one line naming the key and the problem,
+/// prefixed by the file and line when known, e.g.
+/// `scenarios/x.toml:7: robot.shell_mass: must be positive (got -3)`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ScenarioError {
+    path: Option<PathBuf>,
+    line: Option<usize>,
+    key: Option<String>,
+    message: String,
+}
+
+impl ScenarioError {
+    fn new(key: Option<String>, line: Option<usize>, message: impl AsRef<str>) -> Self {
+        Self {
+            path: None,
+            line,
+            key,
+            message: one_line(message.as_ref()),
+        }
+    }
+
+    /// The file the scenario was read from, when it came from a file.
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
+    }
+
+    /// The 1-based line of the offending value, when known.
+    pub fn line(&self) -> Option<usize> {
+        self.line
+    }
+
+    /// The dotted key (`robot.shell_mass`, `controller.overrides.k9`), when
+    /// the problem belongs to one key.
+    pub fn key(&self) -> Option<&str> {
+        self.key.as_deref()
+    }
+
+    /// The problem, without file, line or key.
+    pub fn message(&self) -> &str {
+        &self.message
+    }
+}
+
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (&self.path, self.line) {
+            (Some(p), Some(l)) => write!(f, "{}:{l}: ", one_line(&p.display().to_string()))?,
+            (Some(p), None) => write!(f, "{}: ", one_line(&p.display().to_string()))?,
+            (None, Some(l)) => write!(f, "line {l}: ")?,
+            (None, None) => {}
+        }
+        if let Some(key) = &self.key {
+            write!(f, "{key}: ")?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// Collapses a possibly multi-line message into one line.
+fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Section 4's Ξx: Ms·g·E with E = 47/375, i.e. exactly mp·g·l/2 (ERRATA).
+fn section4_eccentric_torque() -> f64 {
+    3.0 * 9.81 * 47.0 / 375.0
+}
+
+/// Section 4's Ξy (ERRATA item 8): 0.5 N·m, ramps to 1.5 on [6, 7) s and back on [13, 14) s.
+const SECTION4_ROLLING_FRICTION: [(f64, f64); 5] =
+    [(0.0, 0.5), (6.0, 0.5), (7.0, 1.5), (13.0, 1.5), (14.0, 0.5)];
+
+impl Scenario {
+    /// The simulation of section 4: the section-4 robot from x1(0) = 0.1 rad,
+    /// θ̇d = 0.5 rad/s, Ξx = Ms·g·47/375, the Ξy ramps of ERRATA item 8, 20 s
+    /// with RK4 step and control period 1e-4 s, UESMC with the printed gains.
+    /// Every key missing from a scenario file takes its value from here.
+    pub fn section4() -> Scenario {
+        Scenario {
+            name: "paper-section-4".to_string(),
+            duration: 20.0,
+            step: 1e-4,
+            control_period: 1e-4,
+            output_period: 0.01,
+            robot: RobotParams::section4(),
+            initial: [0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            reference_velocity: 0.5,
+            eccentric_torque: Schedule::constant(section4_eccentric_torque()),
+            rolling_friction: Schedule::new(SECTION4_ROLLING_FRICTION.to_vec())
+                .expect("the section-4 schedule is sorted and finite"),
+            controller: ControllerSpec {
+                kind: ControllerKind::Uesmc,
+                gains: Preset::Paper,
+                overrides: Vec::new(),
+            },
+        }
+    }
+
+    /// Parses and validates a scenario (see `scenarios/paper-section-4.toml`
+    /// for every key). Missing keys take the values of [`Scenario::section4`];
+    /// a present `[initial]` table starts from zero instead.
+    pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
+        Parser { text }.scenario()
+    }
+
+    /// Reads, parses and validates a scenario file; errors name the file.
+    pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
+        let with_path = |mut e: ScenarioError| {
+            e.path = Some(path.to_path_buf());
+            e
+        };
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| with_path(ScenarioError::new(None, None, format!("cannot read: {e}"))))?;
+        Self::from_toml_str(&text).map_err(with_path)
+    }
+}
+
+type Leaf = Option<Spanned<Value>>;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table <top level>")]
+struct RawScenario {
+    name: Leaf,
+    duration: Leaf,
+    step: Leaf,
+    control_period: Leaf,
+    output_period: Leaf,
+    robot: Option<RawRobot>,
+    initial: Option<RawInitial>,
+    reference: Option<RawReference>,
+    disturbance: Option<RawDisturbance>,
+    controller: Option<RawController>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table robot")]
+struct RawRobot {
+    shell_mass: Leaf,
+    pendulum_mass: Leaf,
+    shell_radius: Leaf,
+    pendulum_length: Leaf,
+    gravity: Leaf,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table initial")]
+struct RawInitial {
+    x1: Leaf,
+    x2: Leaf,
+    x3: Leaf,
+    x4: Leaf,
+    x5: Leaf,
+    x6: Leaf,
+    x7: Leaf,
+    x8: Leaf,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table reference")]
+struct RawReference {
+    velocity: Leaf,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table disturbance")]
+struct RawDisturbance {
+    eccentric_torque: Leaf,
+    rolling_friction: Leaf,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table controller")]
+struct RawController {
+    kind: Leaf,
+    gains: Leaf,
+    overrides: Option<BTreeMap<String, Spanned<Value>>>,
+}
+
+/// The tables of the format, by dotted name, and the first key of each
+/// (serde's unknown-field message lists the expected keys in order, which
+/// tells which table the unknown key was found in).
+const TABLES: [(&str, &str); 6] = [
+    ("", "name"),
+    ("robot", "shell_mass"),
+    ("initial", "x1"),
+    ("reference", "velocity"),
+    ("disturbance", "eccentric_torque"),
+    ("controller", "kind"),
+];
+
+/// `table.key`, or `key` at the top level.
+fn dotted(table: &str, key: &str) -> String {
+    if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    }
+}
+
+/// A short description of a TOML value for messages.
+fn describe(v: &Value) -> String {
+    match v {
+        Value::String(s) => format!("the string {s:?}"),
+        Value::Integer(i) => i.to_string(),
+        Value::Float(x) => x.to_string(),
+        Value::Boolean(b) => b.to_string(),
+        Value::Datetime(d) => format!("the date-time {d}"),
+        Value::Array(_) => "an array".to_string(),
+        Value::Table(_) => "a table".to_string(),
+    }
+}
+
+/// Whether `value` is a whole multiple (≥ 1) of `step`, to a relative 1e-9.
+fn whole_multiple(value: f64, step: f64) -> bool {
+    let ratio = value / step;
+    let n = ratio.round();
+    n >= 1.0 && (ratio - n).abs() <= 1e-9 * ratio
+}
+
+struct Parser<'a> {
+    text: &'a str,
+}
+
+impl Parser<'_> {
+    /// The 1-based line of a byte offset.
+    fn line_of(&self, offset: usize) -> usize {
+        let end = offset.min(self.text.len());
+        self.text.as_bytes()[..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1
+    }
+
+    fn error<T>(
+        &self,
+        key: &str,
+        span: Option<std::ops::Range<usize>>,
+        msg: impl AsRef<str>,
+    ) -> Result<T, ScenarioError> {
+        Err(ScenarioError::new(
+            Some(key.to_string()),
+            span.map(|s| self.line_of(s.start)),
+            msg,
+        ))
+    }
+
+    /// Turns toml's error (syntax, unknown key, section not a table) into ours.
+    fn toml_error(&self, e: &toml::de::Error) -> ScenarioError {
+        let line = e.span().map(|s| self.line_of(s.start));
+        let msg = e.message();
+        if let Some(rest) = msg.strip_prefix("unknown field `") {
+            if let Some((field, expected)) = rest.split_once('`') {
+                let valid: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+                let table = TABLES
+                    .iter()
+                    .find(|(_, first)| valid.first() == Some(first))
+                    .map_or("", |(t, _)| *t);
+                return ScenarioError::new(
+                    Some(dotted(table, field)),
+                    line,
+                    format!("unknown key (valid keys: {})", valid.join(", ")),
+                );
+            }
+        }
+        if let Some((what, table)) = msg.rsplit_once(", expected table ") {
+            let got = what.strip_prefix("invalid type: ").unwrap_or("an array");
+            return ScenarioError::new(
+                Some(table.to_string()),
+                line,
+                format!("must be a table (got {got})"),
+            );
+        }
+        if let Some(got) = msg
+            .strip_prefix("invalid type: ")
+            .and_then(|r| r.strip_suffix(", expected a map"))
+        {
+            return ScenarioError::new(
+                Some("controller.overrides".to_string()),
+                line,
+                format!("must be a table of gain = value (got {got})"),
+            );
+        }
+        // A syntax error: name the key of the offending line, if it has one.
+        let key = e.span().and_then(|s| self.key_on_line_of(s.start));
+        ScenarioError::new(key, line, msg)
+    }
+
+    /// The dotted key assigned on the line holding `offset` (`key = ...`
+    /// under the nearest `[table]` header above), read from the raw text for
+    /// syntax errors, where toml gives only a position.
+    fn key_on_line_of(&self, offset: usize) -> Option<String> {
+        let index = self.line_of(offset) - 1;
+        let lines: Vec<&str> = self.text.lines().collect();
+        let bare = |k: &str| {
+            !k.is_empty()
+                && k.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+        };
+        let (key, _) = lines.get(index)?.split_once('=')?;
+        let key = key.trim();
+        if !bare(key) {
+            return None;
+        }
+        let table = lines[..index].iter().rev().find_map(|l| {
+            let l = l.split('#').next().unwrap_or("").trim();
+            let name = l.strip_prefix('[')?.strip_suffix(']')?;
+            let name = name.trim_start_matches('[').trim_end_matches(']').trim();
+            let starts_alpha = name.starts_with(|c: char| c.is_ascii_alphabetic());
+            (bare(name) && starts_alpha).then_some(name)
+        });
+        Some(dotted(table.unwrap_or(""), key))
+    }
+
+    fn number(&self, key: &str, v: &Spanned<Value>) -> Result<f64, ScenarioError> {
+        match v.get_ref() {
+            Value::Float(x) => Ok(*x),
+            Value::Integer(i) => Ok(*i as f64),
+            other => self.error(
+                key,
+                Some(v.span()),
+                format!("must be a number (got {})", describe(other)),
+            ),
+        }
+    }
+
+    fn finite(&self, key: &str, v: &Spanned<Value>) -> Result<f64, ScenarioError> {
+        let x = self.number(key, v)?;
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            self.error(key, Some(v.span()), format!("must be finite (got {x})"))
+        }
+    }
+
+    fn positive(&self, key: &str, leaf: &Leaf, default: f64) -> Result<f64, ScenarioError> {
+        let Some(v) = leaf else { return Ok(default) };
+        let x = self.finite(key, v)?;
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            self.error(key, Some(v.span()), format!("must be positive (got {x})"))
+        }
+    }
+
+    fn string<'v>(&self, key: &str, v: &'v Spanned<Value>) -> Result<&'v str, ScenarioError> {
+        match v.get_ref() {
+            Value::String(s) => Ok(s),
+            other => self.error(
+                key,
+                Some(v.span()),
+                format!("must be a string (got {})", describe(other)),
+            ),
+        }
+    }
+
+    fn scenario(&self) -> Result<Scenario, ScenarioError> {
+        let raw: RawScenario = toml::from_str(self.text).map_err(|e| self.toml_error(&e))?;
+        self.check_tables()?;
+        let mut s = Scenario::section4();
+        let span = |leaf: &Leaf| leaf.as_ref().map(|v| v.span());
+
+        if let Some(v) = &raw.name {
+            let name = self.string("name", v)?;
+            let ok_chars = name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+            if name.is_empty() || name.starts_with('.') || !ok_chars {
+                return self.error(
+                    "name",
+                    Some(v.span()),
+                    format!("must be non-empty, use only letters, digits, '-', '_', '.', and not start with '.' (it names the output directory; got {name:?})"),
+                );
+            }
+            s.name = name.to_string();
+        }
+        s.duration = self.positive("duration", &raw.duration, s.duration)?;
+        s.step = self.positive("step", &raw.step, s.step)?;
+        s.control_period =
+            self.positive("control_period", &raw.control_period, s.control_period)?;
+        s.output_period = self.positive("output_period", &raw.output_period, s.output_period)?;
+        // Blame the key that is present (the other took its default).
+        let (step_span, cp_span) = (span(&raw.step), span(&raw.control_period));
+        if s.step > s.control_period {
+            return self.error(
+                "step",
+                step_span.or(cp_span),
+                format!(
+                    "must not exceed control_period (got step = {} > control_period = {})",
+                    s.step, s.control_period
+                ),
+            );
+        }
+        if !whole_multiple(s.control_period, s.step) {
+            return self.error(
+                "control_period",
+                cp_span.or(step_span),
+                format!(
+                    "must be a whole multiple of step = {} (got {} = {} steps)",
+                    s.step,
+                    s.control_period,
+                    (s.control_period / s.step * 1e6).round() / 1e6
+                ),
+            );
+        }
+        if !whole_multiple(s.output_period, s.step) {
+            return self.error(
+                "output_period",
+                span(&raw.output_period).or(step_span),
+                format!(
+                    "must be a whole multiple of step = {} (got {} = {} steps)",
+                    s.step,
+                    s.output_period,
+                    (s.output_period / s.step * 1e6).round() / 1e6
+                ),
+            );
+        }
+        if s.step > s.duration {
+            return self.error(
+                "step",
+                step_span.or(span(&raw.duration)),
+                format!(
+                    "must not exceed duration (got step = {} > duration = {})",
+                    s.step, s.duration
+                ),
+            );
+        }
+
+        if let Some(robot) = &raw.robot {
+            self.robot(robot, &mut s.robot)?;
+        }
+        if let Some(initial) = &raw.initial {
+            s.initial = self.initial(initial)?;
+        }
+        if let Some(reference) = &raw.reference {
+            if let Some(v) = &reference.velocity {
+                s.reference_velocity = self.finite("reference.velocity", v)?;
+            }
+        }
+        if let Some(d) = &raw.disturbance {
+            if let Some(v) = &d.eccentric_torque {
+                s.eccentric_torque = self.schedule("disturbance.eccentric_torque", v)?;
+            }
+            if let Some(v) = &d.rolling_friction {
+                s.rolling_friction = self.schedule("disturbance.rolling_friction", v)?;
+            }
+        }
+        if let Some(c) = &raw.controller {
+            s.controller = self.controller(c)?;
+        }
+        Ok(s)
+    }
+
+    /// serde will build a struct from an array (positionally); a section must
+    /// be a table, so check the shape against the untyped document.
+    fn check_tables(&self) -> Result<(), ScenarioError> {
+        let doc: toml::Table = toml::from_str(self.text).map_err(|e| self.toml_error(&e))?;
+        for key in ["robot", "initial", "reference", "disturbance", "controller"] {
+            if let Some(v) = doc.get(key) {
+                if !v.is_table() {
+                    // The untyped document has no spans: find `key =` by eye.
+                    let line = self.text.lines().position(|l| {
+                        l.trim_start()
+                            .strip_prefix(key)
+                            .is_some_and(|r| r.trim_start().starts_with('='))
+                    });
+                    return Err(ScenarioError::new(
+                        Some(key.to_string()),
+                        line.map(|i| i + 1),
+                        format!("must be a table (got {})", describe(v)),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn robot(&self, raw: &RawRobot, robot: &mut RobotParams<f64>) -> Result<(), ScenarioError> {
+        let fields = [
+            ("shell_mass", &raw.shell_mass, &mut robot.shell_mass),
+            (
+                "pendulum_mass",
+                &raw.pendulum_mass,
+                &mut robot.pendulum_mass,
+            ),
+            ("shell_radius", &raw.shell_radius, &mut robot.shell_radius),
+            (
+                "pendulum_length",
+                &raw.pendulum_length,
+                &mut robot.pendulum_length,
+            ),
+            ("gravity", &raw.gravity, &mut robot.gravity),
+        ];
+        let mut spans = Vec::new();
+        for (field, leaf, slot) in fields {
+            if let Some(v) = leaf {
+                *slot = self.number(&dotted("robot", field), v)?;
+                spans.push((field, v.span()));
+            }
+        }
+        robot.validate().or_else(|e| {
+            let value = match e.field {
+                "shell_mass" => robot.shell_mass,
+                "pendulum_mass" => robot.pendulum_mass,
+                "shell_radius" => robot.shell_radius,
+                "pendulum_length" => robot.pendulum_length,
+                _ => robot.gravity,
+            };
+            let span = spans
+                .iter()
+                .find(|(f, _)| *f == e.field)
+                .map(|(_, s)| s.clone());
+            self.error(
+                &dotted("robot", e.field),
+                span,
+                format!("{} (got {value})", e.problem),
+            )
+        })
+    }
+
+    fn initial(&self, raw: &RawInitial) -> Result<[f64; 8], ScenarioError> {
+        let leaves = [
+            &raw.x1, &raw.x2, &raw.x3, &raw.x4, &raw.x5, &raw.x6, &raw.x7, &raw.x8,
+        ];
+        let mut x = [0.0; 8];
+        for (i, leaf) in leaves.into_iter().enumerate() {
+            let Some(v) = leaf else { continue };
+            let key = format!("initial.x{}", i + 1);
+            x[i] = self.finite(&key, v)?;
+            // x3 = ζ, x7 = γ: the projection (14) needs |ζ|, |γ| < π/2.
+            if (i == 2 || i == 6) && x[i].abs() >= std::f64::consts::FRAC_PI_2 {
+                return self.error(
+                    &key,
+                    Some(v.span()),
+                    format!("pendulum angle must be inside (-pi/2, pi/2), where the projection (14) holds (got {})", x[i]),
+                );
+            }
+        }
+        Ok(x)
+    }
+
+    fn schedule(&self, key: &str, v: &Spanned<Value>) -> Result<Schedule, ScenarioError> {
+        let shape = "must be an array of [t, N·m] breakpoints, e.g. [[0.0, 0.5], [6.0, 1.5]]";
+        let Value::Array(items) = v.get_ref() else {
+            return self.error(
+                key,
+                Some(v.span()),
+                format!("{shape} (got {})", describe(v.get_ref())),
+            );
+        };
+        let mut points = Vec::with_capacity(items.len());
+        for (i, item) in items.iter().enumerate() {
+            let pair = match item {
+                Value::Array(p) if p.len() == 2 => p,
+                other => {
+                    return self.error(
+                        key,
+                        Some(v.span()),
+                        format!(
+                            "breakpoint {i} must be [t, value] (got {})",
+                            describe(other)
+                        ),
+                    );
+                }
+            };
+            let num = |x: &Value| match x {
+                Value::Float(f) => Ok(*f),
+                Value::Integer(n) => Ok(*n as f64),
+                other => self.error(
+                    key,
+                    Some(v.span()),
+                    format!(
+                        "breakpoint {i} must hold two numbers (got {})",
+                        describe(other)
+                    ),
+                ),
+            };
+            points.push((num(&pair[0])?, num(&pair[1])?));
+        }
+        Schedule::new(points).or_else(|e| self.error(key, Some(v.span()), e.to_string()))
+    }
+
+    fn controller(&self, raw: &RawController) -> Result<ControllerSpec, ScenarioError> {
+        let mut spec = Scenario::section4().controller;
+        if let Some(v) = &raw.kind {
+            let name = self.string("controller.kind", v)?;
+            spec.kind = ControllerKind::from_name(name).map_or_else(
+                || {
+                    let valid: Vec<_> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+                    self.error(
+                        "controller.kind",
+                        Some(v.span()),
+                        format!("unknown controller {name:?} (valid: {})", valid.join(", ")),
+                    )
+                },
+                Ok,
+            )?;
+        }
+        if let Some(v) = &raw.gains {
+            let name = self.string("controller.gains", v)?;
+            spec.gains = Preset::from_name(name).map_or_else(
+                || {
+                    let valid: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+                    self.error(
+                        "controller.gains",
+                        Some(v.span()),
+                        format!("unknown gain preset {name:?} (valid: {})", valid.join(", ")),
+                    )
+                },
+                Ok,
+            )?;
+        }
+        if let Some(overrides) = &raw.overrides {
+            // toml tables are unordered: overrides are applied in name order.
+            let mut gains = spherebot_core::GainSet::<f64>::preset(spec.gains);
+            for (name, v) in overrides {
+                let key = format!("controller.overrides.{name}");
+                let Some(canonical) = spherebot_core::GainSet::<f64>::canonical_name(name) else {
+                    return self.error(
+                        &key,
+                        Some(v.span()),
+                        format!(
+                            "{name:?} is not a gain (gains: {})",
+                            spherebot_core::gains::GAIN_NAMES.join(", ")
+                        ),
+                    );
+                };
+                let value = match v.get_ref() {
+                    // The one flag may be written as a boolean.
+                    Value::Boolean(b) if canonical == "anti_windup" => f64::from(u8::from(*b)),
+                    _ => self.number(&key, v)?,
+                };
+                match gains.set(canonical, value) {
+                    Ok(()) => {}
+                    Err(spherebot_core::gains::GainError::BadValue(_))
+                        if canonical == "anti_windup" =>
+                    {
+                        return self.error(
+                            &key,
+                            Some(v.span()),
+                            format!("must be 0 or 1, or false or true (got {value})"),
+                        );
+                    }
+                    Err(spherebot_core::gains::GainError::BadValue(e)) => {
+                        return self.error(
+                            &key,
+                            Some(v.span()),
+                            format!("{} (got {value})", e.problem),
+                        );
+                    }
+                    Err(spherebot_core::gains::GainError::UnknownName) => {
+                        return self.error(&key, Some(v.span()), format!("{name:?} is not a gain"));
+                    }
+                }
+                spec.overrides.push((canonical, value));
+            }
+        }
+        Ok(spec)
+    }
+}

@@ -1,0 +1,246 @@
+//! The built `spherebot` binary: a short open-loop run, the error format and
+//! the help text.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+const HEADER: &str = "t,x1,x2,x3,x4,x5,x6,x7,x8,tau_x,tau_y,xi_x,xi_y,xi_hat_x,xi_hat_y,x3d,x7d";
+
+fn repo_file(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path)
+}
+
+/// A fresh path in the temp directory, unique per process and call.
+fn unique_temp(stem: &str) -> PathBuf {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    std::env::temp_dir().join(format!(
+        "spherebot-cli-{stem}-{}-{nanos}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ))
+}
+
+fn spherebot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_spherebot"))
+        .args(args)
+        .output()
+        .expect("the spherebot binary runs")
+}
+
+fn stderr_lines(out: &Output) -> Vec<String> {
+    String::from_utf8_lossy(&out.stderr)
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+/// scenarios/open-loop.toml with its `duration` line replaced.
+fn open_loop_with_duration(duration: f64) -> String {
+    let text = std::fs::read_to_string(repo_file("scenarios/open-loop.toml")).unwrap();
+    let mut replaced = 0;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("duration") {
+                replaced += 1;
+                format!("duration = {duration}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    assert_eq!(replaced, 1, "open-loop.toml has one duration line");
+    lines.join("\n")
+}
+
+#[test]
+fn a_short_open_loop_run_writes_the_trajectory() {
+    let scenario = unique_temp("open-loop").with_extension("toml");
+    std::fs::write(&scenario, open_loop_with_duration(0.5)).unwrap();
+    let out_dir = unique_temp("out");
+    let out = spherebot(&[
+        "simulate",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    std::fs::remove_file(&scenario).unwrap();
+    assert!(out.status.success(), "{out:?}");
+    assert!(out.stderr.is_empty(), "{out:?}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("51 rows"), "{stdout}");
+
+    let csv_path = out_dir.join("trajectory.csv");
+    let text = std::fs::read_to_string(&csv_path).unwrap();
+    std::fs::remove_dir_all(&out_dir).unwrap();
+    assert!(stdout.contains(&csv_path.display().to_string()), "{stdout}");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(HEADER));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    // duration / output_period + 1 rows: t = 0, 0.01, ..., 0.5.
+    assert_eq!(rows.len(), 51);
+    assert!(rows.iter().all(|r| r.len() == 17));
+    // The first row is t = 0 and the file's initial state: ζ = 0.3, the rest 0.
+    assert_eq!(rows[0][0], 0.0);
+    assert_eq!(&rows[0][1..9], &[0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert!((rows[50][0] - 0.5).abs() < 1e-12, "{}", rows[50][0]);
+    // Open loop: no torque, and the released pendulum has started to swing.
+    assert!(rows.iter().all(|r| r[9] == 0.0 && r[10] == 0.0));
+    assert!(rows[1][3] < 0.3);
+}
+
+#[test]
+fn a_bad_file_is_one_error_line_naming_the_key() {
+    let scenario = unique_temp("bad").with_extension("toml");
+    std::fs::write(&scenario, "name = \"bad\"\n[robot]\nshell_mass = -3.0\n").unwrap();
+    let out_dir = unique_temp("bad-out");
+    let out = spherebot(&[
+        "simulate",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    std::fs::remove_file(&scenario).unwrap();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let lines = stderr_lines(&out);
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert_eq!(
+        lines[0],
+        format!(
+            "error: {}:3: robot.shell_mass: must be positive (got -3)",
+            scenario.display()
+        )
+    );
+    assert!(!out_dir.exists(), "nothing is written for a bad file");
+}
+
+#[test]
+fn a_missing_file_and_bad_options_are_one_error_line() {
+    let missing = unique_temp("missing").with_extension("toml");
+    let open_loop = repo_file("scenarios/open-loop.toml");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["simulate", "--scenario", missing.to_str().unwrap()],
+            "cannot read",
+        ),
+        (
+            vec![
+                "simulate",
+                "--scenario",
+                open_loop.to_str().unwrap(),
+                "--controller",
+                "lqr",
+            ],
+            "--controller",
+        ),
+        (
+            vec![
+                "simulate",
+                "--scenario",
+                open_loop.to_str().unwrap(),
+                "--gains",
+                "fast",
+            ],
+            "--gains",
+        ),
+        (vec!["simulate"], "--scenario"),
+        (vec!["simulate", "--scenario"], "--scenario"),
+        (vec!["simulate", "--scenari", "x.toml"], "--scenari"),
+        (vec![], "no command"),
+        (vec!["reproduce"], "reproduce"),
+    ];
+    for (args, needle) in cases {
+        let out = spherebot(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {out:?}");
+        let lines = stderr_lines(&out);
+        assert_eq!(lines.len(), 1, "{args:?}: {lines:?}");
+        assert!(lines[0].starts_with("error: "), "{args:?}: {lines:?}");
+        assert!(lines[0].contains(needle), "{args:?}: {lines:?}");
+    }
+}
+
+#[test]
+fn a_diverged_run_still_writes_its_csv_and_exits_with_2() {
+    // Thrown hard enough, the free pendulum passes ζ = π/2, where the model ends.
+    let text = open_loop_with_duration(2.0).replace("x3 = 0.3", "x3 = 0.3\nx4 = 40.0");
+    let scenario = unique_temp("thrown").with_extension("toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out_dir = unique_temp("thrown-out");
+    let out = spherebot(&[
+        "simulate",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    std::fs::remove_file(&scenario).unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let lines = stderr_lines(&out);
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert!(lines[0].contains("simulation stopped at t ="), "{lines:?}");
+    let text = std::fs::read_to_string(out_dir.join("trajectory.csv")).unwrap();
+    std::fs::remove_dir_all(&out_dir).unwrap();
+    assert!(text.starts_with(HEADER));
+    assert!(text.lines().count() >= 2, "{text}");
+}
+
+#[test]
+fn the_controller_and_gains_options_override_the_file() {
+    let scenario = unique_temp("override").with_extension("toml");
+    std::fs::write(&scenario, open_loop_with_duration(0.05)).unwrap();
+    let out_dir = unique_temp("override-out");
+    let out = spherebot(&[
+        "simulate",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--controller",
+        "pid",
+        "--gains",
+        "corrected",
+    ]);
+    std::fs::remove_file(&scenario).unwrap();
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("pid, corrected gains"), "{out:?}");
+}
+
+#[test]
+fn help_explains_every_option() {
+    let out = spherebot(&["simulate", "--help"]);
+    assert!(out.status.success(), "{out:?}");
+    let help = String::from_utf8_lossy(&out.stdout);
+    for needle in [
+        "--scenario",
+        "--out",
+        "out/<scenario name>",
+        "--controller",
+        "none",
+        "uesmc",
+        "nnsmc",
+        "pid",
+        "--gains",
+        "paper",
+        "corrected",
+        "--help",
+    ] {
+        assert!(
+            help.contains(needle),
+            "simulate --help lacks {needle}:\n{help}"
+        );
+    }
+    let top = spherebot(&["--help"]);
+    assert!(top.status.success(), "{top:?}");
+    assert!(String::from_utf8_lossy(&top.stdout).contains("simulate"));
+}
