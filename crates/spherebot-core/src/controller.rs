@@ -149,9 +149,9 @@ pub(crate) trait Law<F: Real>: Copy {
     fn interrupt(&mut self);
 }
 
-/// The no-panic, no-NaN guard around a [`Law`]: the state is committed only
+/// The no-panic, no-NaN guard around a [`Law`]: the state advances only
 /// when the measurement, the output and the diagnostics are all finite;
-/// otherwise the last output is held and the fault reported.
+/// otherwise the state is restored, the last output held and the fault reported.
 pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     config: &ControllerConfig<F>,
     law: &mut L,
@@ -170,13 +170,14 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
         };
         return out;
     }
-    let mut next = *law;
-    let out = next.step(config, m);
+    let backup = *law;
+    let out = law.step(config, m);
     let d = &out.diagnostics;
     let finite_output = out.torque.iter().all(|v| v.is_finite())
         && d.estimate.iter().all(|v| v.is_finite())
         && d.sliding.iter().all(|v| v.is_finite());
     if !finite_output {
+        *law = backup;
         law.interrupt();
         let mut out = *held;
         out.diagnostics.faults = Faults {
@@ -185,7 +186,6 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
         };
         return out;
     }
-    *law = next;
     *held = out;
     out
 }

@@ -81,8 +81,8 @@ impl<F: Real> UncertaintyEstimator<F> {
         Self {
             gains,
             period,
-            filter_pole: (-period / gains.filter_time).exp(),
-            forgetting_factor: (-nt).exp(),
+            filter_pole: (-period / gains.filter_time).exponential(),
+            forgetting_factor: (-nt).exponential(),
             forgetting_weight: period * phi1(-nt),
             rate_f: [F::zero(); 2],
             drift_f: [F::zero(); 2],

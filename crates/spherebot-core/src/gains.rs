@@ -302,19 +302,16 @@ impl<F: Real> GainSet<F> {
     pub fn validate(&self) -> Result<(), ParamError> {
         let mut copy = *self;
         for name in GAIN_NAMES {
-            let value = if name == "anti_windup" {
-                if self.pid.anti_windup {
-                    F::one()
-                } else {
-                    F::zero()
-                }
-            } else {
-                *copy.slot(name).expect("every listed name has a slot")
+            let value = match name {
+                "anti_windup" if self.pid.anti_windup => F::one(),
+                "anti_windup" => F::zero(),
+                _ => match copy.slot(name) {
+                    Some(slot) => *slot,
+                    None => continue,
+                },
             };
-            match copy.set(name, value) {
-                Ok(()) => {}
-                Err(GainError::BadValue(e)) => return Err(e),
-                Err(GainError::UnknownName) => unreachable!("listed names are known"),
+            if let Err(GainError::BadValue(e)) = copy.set(name, value) {
+                return Err(e);
             }
         }
         Ok(())

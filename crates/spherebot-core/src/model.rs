@@ -91,7 +91,7 @@ impl<F: Real> Subsystem<F> {
 
     /// The mass matrix M(q) = [[a, b cos q], [b cos q, c]] of (5)/(11).
     pub fn mass_matrix(&self, pendulum_angle: F) -> [[F; 2]; 2] {
-        let bc = self.b * pendulum_angle.cos();
+        let bc = self.b * pendulum_angle.sincos().1;
         [[self.a, bc], [bc, self.c]]
     }
 
@@ -116,7 +116,7 @@ impl<F: Real> Subsystem<F> {
     /// The explicit terms (7)/(13) at pendulum angle q and rate q̇.
     #[inline]
     pub fn terms(&self, pendulum_angle: F, pendulum_rate: F) -> ExplicitTerms<F> {
-        let (s, c) = pendulum_angle.sin_cos();
+        let (s, c) = pendulum_angle.sincos();
         self.terms_sc(s, c, pendulum_rate)
     }
 
@@ -126,7 +126,7 @@ impl<F: Real> Subsystem<F> {
     /// With L frozen, its rate is the power (τ − Ξ)ṗ + τq̇ of the generalised force.
     pub fn energy(&self, shell_rate: F, pendulum_angle: F, pendulum_rate: F) -> F {
         let half = F::of(0.5);
-        let cq = pendulum_angle.cos();
+        let cq = pendulum_angle.sincos().1;
         half * self.a * shell_rate * shell_rate
             + self.b * cq * shell_rate * pendulum_rate
             + half * self.c * pendulum_rate * pendulum_rate
@@ -148,7 +148,7 @@ impl<F: Real> Subsystem<F> {
         } else if ratio <= -F::one() {
             (-F::FRAC_PI_2(), true)
         } else {
-            (ratio.asin(), false)
+            (ratio.arcsin(), false)
         }
     }
 }

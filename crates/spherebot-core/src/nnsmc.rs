@@ -41,7 +41,7 @@ impl Basis {
         let half = F::of(0.5);
         let along = |v: F, c: f64, w: f64| {
             let z = (v - F::of(c)) / F::of(w);
-            (-half * z * z).exp()
+            (-half * z * z).exponential()
         };
         let a = ANGLE_CENTRES.map(|c| along(angle, c, ANGLE_WIDTH));
         let r = RATE_CENTRES.map(|c| along(rate, c, RATE_WIDTH));

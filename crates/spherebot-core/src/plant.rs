@@ -38,8 +38,8 @@ impl<F: Real> CoupledTerms<F> {
     /// Costs two `sin_cos` and one `sqrt`.
     #[inline]
     pub fn at(params: &RobotParams<F>, x: &State<F>) -> Self {
-        let (sz, cz) = x[2].sin_cos();
-        let (sg, cg) = x[6].sin_cos();
+        let (sz, cz) = x[2].sincos();
+        let (sg, cg) = x[6].sincos();
         let lengths = projected_lengths_sc(params.pendulum_length, sz, cz, sg, cg);
         let balance = Subsystem::new(params, lengths.balance);
         let velocity = Subsystem::new(params, lengths.velocity);

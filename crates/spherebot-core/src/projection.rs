@@ -32,7 +32,7 @@ pub fn projected_lengths_sc<F: Real>(
 ) -> ProjectedLengths<F> {
     let s = sin_zeta * sin_gamma;
     // 1 − s² ≥ 1 − max(sin²) > 0 for angles inside (−π/2, π/2).
-    let inv_n = F::one() / (F::one() - s * s).sqrt();
+    let inv_n = F::one() / (F::one() - s * s).square_root();
     ProjectedLengths {
         velocity: length * cos_zeta * inv_n,
         balance: length * cos_gamma * inv_n,
@@ -41,7 +41,7 @@ pub fn projected_lengths_sc<F: Real>(
 
 /// l1, l2 of (14) for ζ = x3 and γ = x7.
 pub fn projected_lengths<F: Real>(length: F, zeta: F, gamma: F) -> ProjectedLengths<F> {
-    let (sz, cz) = zeta.sin_cos();
-    let (sg, cg) = gamma.sin_cos();
+    let (sz, cz) = zeta.sincos();
+    let (sg, cg) = gamma.sincos();
     projected_lengths_sc(length, sz, cz, sg, cg)
 }

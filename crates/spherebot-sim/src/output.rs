@@ -54,3 +54,15 @@ pub fn write_trajectory_file(rows: &[Row], path: &Path) -> Result<(), String> {
     write_trajectory_csv(rows, &mut w).map_err(fail)?;
     std::io::Write::flush(&mut w).map_err(fail)
 }
+
+/// Writes `value` as pretty-printed JSON to `path`; the error is one line naming the path.
+pub fn write_json_file<T: serde::Serialize>(value: &T, path: &Path) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
+    std::fs::write(path, text + "\n").map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Writes `text` to `path`; the error is one line naming the path.
+pub fn write_text_file(text: &str, path: &Path) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}

@@ -30,6 +30,16 @@ impl ControllerKind {
         }
     }
 
+    /// The name in figures and tables: `UESMC`, `NNSMC`, `PID`, `open loop`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::None => "open loop",
+            Self::Uesmc => "UESMC",
+            Self::Nnsmc => "NNSMC",
+            Self::Pid => "PID",
+        }
+    }
+
     /// The kind called `name`.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|k| k.name() == name)
