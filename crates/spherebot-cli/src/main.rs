@@ -8,9 +8,12 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::error::ErrorKind;
 use clap::{Args, Parser, Subcommand};
 use spherebot_core::Preset;
-use spherebot_sim::output::write_trajectory_file;
-use spherebot_sim::run::simulate;
+use spherebot_plot::{write_figures, Series};
+use spherebot_sim::metrics::simulate_with_metrics;
+use spherebot_sim::output::{write_json_file, write_text_file, write_trajectory_file};
+use spherebot_sim::reproduce::reproduce;
 use spherebot_sim::scenario::{ControllerKind, Scenario};
+use spherebot_sim::summary::{summary_json, summary_markdown};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -38,6 +41,36 @@ enum Command {
     /// CSV is still written up to that point, the reason goes to stderr), 1 on
     /// any error (one line "error: ..." on stderr).
     Simulate(SimulateArgs),
+    /// Reproduces section 4: UESMC, NNSMC and PID under both gain presets.
+    ///
+    /// Runs the scenario (default scenarios/paper-section-4.toml) with each
+    /// controller and each preset (paper, corrected) on all cores, and writes
+    /// into DIR: <controller>-<preset>.csv and <controller>-<preset>.metrics.json
+    /// per run; summary.md and summary.json (the metrics side by side);
+    /// figures/<preset>/{fig6_shell_tracking, fig7_balance_pendulum,
+    /// fig8_velocity_pendulum, fig9_estimates, torques}.{png,svg}. Prints the
+    /// summary. Exit code 0, or 1 on any error (one line on stderr); a run
+    /// that diverges is reported in its metrics, not as an error.
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(Args, Debug)]
+struct ReproduceArgs {
+    /// Output directory, created if missing.
+    #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
+    out: PathBuf,
+
+    /// The base scenario; its [controller] table is replaced by each run's.
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "scenarios/paper-section-4.toml"
+    )]
+    scenario: PathBuf,
+
+    /// Shortens (or lengthens) the scenario's duration, s [default: the scenario's].
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -121,6 +154,7 @@ fn run() -> Result<(), Failure> {
     };
     match cli.command {
         Command::Simulate(args) => simulate_command(&args),
+        Command::Reproduce(args) => reproduce_command(&args),
     }
 }
 
@@ -131,9 +165,11 @@ fn clap_failure(e: &clap::Error) -> Result<(), Failure> {
             let _ = e.print();
             Ok(())
         }
-        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand => Err(
-            Failure::Error("no command given (commands: simulate; see 'spherebot --help')".into()),
-        ),
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand => {
+            Err(Failure::Error(
+                "no command given (commands: simulate, reproduce; see 'spherebot --help')".into(),
+            ))
+        }
         _ => {
             // clap's message: "error: ...", detail lines, a blank line,
             // "Usage: ..." and "For more information, try '--help'.".
@@ -147,7 +183,7 @@ fn clap_failure(e: &clap::Error) -> Result<(), Failure> {
             let message = message.join(" ");
             let message = message.strip_prefix("error: ").unwrap_or(&message);
             Err(Failure::Error(format!(
-                "{message} (see 'spherebot simulate --help')"
+                "{message} (see 'spherebot --help')"
             )))
         }
     }
@@ -170,8 +206,9 @@ fn simulate_command(args: &SimulateArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::Error(format!("cannot create directory {}: {e}", dir.display())))?;
     let path = dir.join("trajectory.csv");
 
-    let log = simulate(&scenario);
+    let (log, metrics) = simulate_with_metrics::<f64>(&scenario);
     write_trajectory_file(&log.rows, &path).map_err(Failure::Error)?;
+    write_json_file(&metrics, &dir.join("metrics.json")).map_err(Failure::Error)?;
 
     let final_t = log.rows.last().map_or(0.0, |r| r.t);
     // A closed stdout (e.g. `| head -0`) is not worth failing the run for.
@@ -191,6 +228,63 @@ fn simulate_command(args: &SimulateArgs) -> Result<(), Failure> {
         }
         None => Ok(()),
     }
+}
+
+fn reproduce_command(args: &ReproduceArgs) -> Result<(), Failure> {
+    let mut scenario =
+        Scenario::from_file(&args.scenario).map_err(|e| Failure::Error(e.to_string()))?;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d >= scenario.step) {
+            return Err(Failure::Error(format!(
+                "--duration: must be finite and at least the step {} s (got {d})",
+                scenario.step
+            )));
+        }
+        scenario.duration = d;
+    }
+    let dir = &args.out;
+    let mkdir = |d: &std::path::Path| {
+        std::fs::create_dir_all(d)
+            .map_err(|e| Failure::Error(format!("cannot create directory {}: {e}", d.display())))
+    };
+    mkdir(dir)?;
+    let runs = reproduce(&scenario);
+    for r in &runs {
+        let stem = r.stem();
+        write_trajectory_file(&r.log.rows, &dir.join(format!("{stem}.csv")))
+            .map_err(Failure::Error)?;
+        write_json_file(&r.metrics, &dir.join(format!("{stem}.metrics.json")))
+            .map_err(Failure::Error)?;
+    }
+    write_json_file(
+        &summary_json(&scenario.name, &runs),
+        &dir.join("summary.json"),
+    )
+    .map_err(Failure::Error)?;
+    let markdown = summary_markdown(&scenario.name, &runs);
+    write_text_file(&markdown, &dir.join("summary.md")).map_err(Failure::Error)?;
+    for preset in Preset::ALL {
+        let series: Vec<Series> = runs
+            .iter()
+            .filter(|r| r.preset == preset)
+            .map(|r| Series {
+                label: r.controller.label(),
+                rows: &r.log.rows,
+                has_estimate: r.metrics.iae_xi_x_err.is_some(),
+            })
+            .collect();
+        let fig_dir = dir.join("figures").join(preset.name());
+        mkdir(&fig_dir)?;
+        let subtitle = format!("{} gains", preset.name());
+        write_figures(&fig_dir, &subtitle, scenario.reference_velocity, &series)
+            .map_err(Failure::Error)?;
+    }
+    let _ = writeln!(
+        std::io::stdout(),
+        "{markdown}\nwritten to {}",
+        dir.display()
+    );
+    Ok(())
 }
 
 /// Writes one line to stderr (a closed stderr is ignored, never a panic).

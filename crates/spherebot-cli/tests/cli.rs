@@ -157,7 +157,11 @@ fn a_missing_file_and_bad_options_are_one_error_line() {
         (vec!["simulate", "--scenario"], "--scenario"),
         (vec!["simulate", "--scenari", "x.toml"], "--scenari"),
         (vec![], "no command"),
-        (vec!["reproduce"], "reproduce"),
+        (
+            vec!["reproduce", "--scenario", "missing.toml"],
+            "missing.toml",
+        ),
+        (vec!["frobnicate"], "frobnicate"),
     ];
     for (args, needle) in cases {
         let out = spherebot(&args);

@@ -46,6 +46,8 @@ struct Sample<F> {
 pub struct UncertaintyEstimator<F> {
     gains: EstimatorGains<F>,
     period: F,
+    /// 1/T, so that the rate increment costs a multiply.
+    inv_period: F,
     /// e^(−T/ℓ): the discrete filter pole of (22).
     filter_pole: F,
     /// e^(−nT): the discrete forgetting factor of (24).
@@ -81,6 +83,7 @@ impl<F: Real> UncertaintyEstimator<F> {
         Self {
             gains,
             period,
+            inv_period: F::one() / period,
             filter_pole: (-period / gains.filter_time).exponential(),
             forgetting_factor: (-nt).exponential(),
             forgetting_weight: period * phi1(-nt),
@@ -134,7 +137,7 @@ impl<F: Real> UncertaintyEstimator<F> {
         let a = self.filter_pole;
         let b = F::one() - a;
         for i in 0..2 {
-            let rate = (rates[i] - prev.rates[i]) / self.period;
+            let rate = (rates[i] - prev.rates[i]) * self.inv_period;
             let drift = half * (prev.drift[i] + drift_now[i]);
             let gain = half * (prev.gain[i] + gain_now[i]);
             self.rate_f[i] = a * self.rate_f[i] + b * rate;

@@ -1,0 +1,114 @@
+//! `spherebot reproduce` on a shortened section-4 scenario writes every file,
+//! each PNG decodes and is not blank, and summary.json has every key.
+
+use spherebot_sim::metrics::METRIC_NAMES;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spherebot-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn scenario_file() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-section-4.toml")
+}
+
+/// A PNG that decodes to an image of more than two colours, with over 1 % of
+/// its pixels different from the corner (background) colour.
+fn assert_png_not_blank(path: &Path) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let bpp = info.line_size / info.width as usize;
+    let px: Vec<&[u8]> = buf[..info.buffer_size()].chunks(bpp).collect();
+    let background = px[0];
+    let differing = px.iter().filter(|p| **p != background).count();
+    let mut colours: Vec<&[u8]> = px.clone();
+    colours.sort();
+    colours.dedup();
+    assert!(
+        colours.len() > 2,
+        "{}: {} colours",
+        path.display(),
+        colours.len()
+    );
+    assert!(
+        differing * 100 > px.len(),
+        "{}: {differing} of {} pixels",
+        path.display(),
+        px.len()
+    );
+}
+
+#[test]
+fn reproduce_writes_every_file() {
+    let out = temp_dir("reproduce");
+    let status = Command::new(env!("CARGO_BIN_EXE_spherebot"))
+        .args(["reproduce", "--duration", "2", "--scenario"])
+        .arg(scenario_file())
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&status.stdout);
+    assert!(stdout.contains("| `iae_x1` |"), "{stdout}");
+    for preset in ["paper", "corrected"] {
+        for c in ["uesmc", "nnsmc", "pid"] {
+            let csv = std::fs::read_to_string(out.join(format!("{c}-{preset}.csv"))).unwrap();
+            // 2 s at one row per 10 ms, plus the header and t = 0.
+            assert_eq!(csv.lines().count(), 1 + 201, "{c}-{preset}.csv");
+            let m: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(out.join(format!("{c}-{preset}.metrics.json"))).unwrap(),
+            )
+            .unwrap();
+            for key in METRIC_NAMES {
+                assert!(m.get(key).is_some(), "{c}-{preset}: {key}");
+            }
+        }
+        for stem in spherebot_plot::STEMS {
+            let png = out.join("figures").join(preset).join(format!("{stem}.png"));
+            assert_png_not_blank(&png);
+            let svg = std::fs::read_to_string(png.with_extension("svg")).unwrap();
+            assert!(svg.contains("<svg"), "{stem}.svg");
+        }
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for preset in ["paper", "corrected"] {
+        for c in ["uesmc", "nnsmc", "pid"] {
+            for key in METRIC_NAMES {
+                assert!(
+                    summary["presets"][preset][c].get(key).is_some(),
+                    "{preset} {c} {key}"
+                );
+            }
+        }
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("## Gains: `paper`") && md.contains("## Gains: `corrected`"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn reproduce_rejects_a_bad_duration_in_one_line() {
+    let out = temp_dir("reproduce-bad");
+    let r = Command::new(env!("CARGO_BIN_EXE_spherebot"))
+        .args(["reproduce", "--duration=-1", "--out"])
+        .arg(&out)
+        .arg("--scenario")
+        .arg(scenario_file())
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--duration"), "{err}");
+}

@@ -1,0 +1,259 @@
+//! Every figure is written, as a PNG of the right size that is not blank and
+//! as an SVG that carries its title; bad data does not panic.
+
+use spherebot_plot::{write_figures, Series, SIZE, STEMS};
+use spherebot_sim::run::Row;
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// A fresh folder under the system temp dir, unique per test and process.
+fn temp_dir(name: &str) -> PathBuf {
+    let nanos = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let dir = std::env::temp_dir().join(format!(
+        "spherebot-plot-{name}-{}-{nanos}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// 2001 rows (every 10 ms over 20 s) of decaying sinusoids; `k` varies the
+/// run: decay rate, frequency and amplitude.
+fn synthetic(k: f64) -> Vec<Row> {
+    (0..=2000)
+        .map(|i| {
+            let t = i as f64 * 0.01;
+            let decay = (-(0.3 + 0.2 * k) * t).exp();
+            let wiggle = decay * ((1.5 + k) * t).cos();
+            let xi_y = if t < 6.0 {
+                0.5
+            } else if t < 7.0 {
+                0.5 + (t - 6.0)
+            } else if t < 13.0 {
+                1.5
+            } else if t < 14.0 {
+                1.5 - (t - 13.0)
+            } else {
+                0.5
+            };
+            let x3d = 0.525 * (1.0 - (-5.0 * t).exp()) + 0.02 * k * decay;
+            let x7d = 0.06 + 0.1 * (xi_y - 0.5) + 0.01 * k * decay;
+            let mut x = [0.0; 8];
+            x[0] = 0.1 * wiggle * (1.0 + k);
+            x[1] = -0.1 * wiggle;
+            x[2] = x3d + 0.2 * wiggle;
+            x[3] = 0.3 * wiggle;
+            x[4] = 0.5 * t;
+            x[5] = 0.5 * (1.0 - decay) + 0.05 * k * wiggle;
+            x[6] = x7d - 0.1 * wiggle;
+            x[7] = 0.2 * wiggle;
+            Row {
+                t,
+                x,
+                torque: [3.6887 + 2.0 * wiggle, xi_y + wiggle * k],
+                disturbance: [3.6887, xi_y],
+                estimate: [3.6887 * (1.0 - decay), xi_y * (1.0 - 0.5 * decay)],
+                pendulum_reference: [x3d, x7d],
+                true_reference: [0.525, 0.06 + 0.1 * (xi_y - 0.5)],
+                faults: Default::default(),
+            }
+        })
+        .collect()
+}
+
+fn expected_files(dir: &Path) -> Vec<PathBuf> {
+    STEMS
+        .iter()
+        .flat_map(|s| ["png", "svg"].map(|e| dir.join(format!("{s}.{e}"))))
+        .collect()
+}
+
+/// Decodes a PNG and checks its size and that something was drawn on it.
+fn check_png(path: &Path) {
+    let file = std::fs::File::open(path).unwrap();
+    let mut decoder = png::Decoder::new(file);
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), SIZE, "{}", path.display());
+    let channels = info.color_type.samples();
+    assert!(channels >= 3, "{}: {:?}", path.display(), info.color_type);
+    let pixels: Vec<[u8; 3]> = buf[..info.buffer_size()]
+        .chunks_exact(channels)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    let distinct: HashSet<[u8; 3]> = pixels.iter().copied().collect();
+    assert!(
+        distinct.len() > 2,
+        "{}: {} colours",
+        path.display(),
+        distinct.len()
+    );
+    let drawn = pixels.iter().filter(|p| **p != [255, 255, 255]).count();
+    let fraction = drawn as f64 / pixels.len() as f64;
+    assert!(fraction > 0.01, "{}: only {fraction} drawn", path.display());
+    // Coloured (not grey) pixels: the runs' lines are there.
+    let coloured = pixels
+        .iter()
+        .filter(|p| p.iter().max().unwrap() - p.iter().min().unwrap() > 60)
+        .count();
+    assert!(
+        coloured > 500,
+        "{}: {coloured} coloured pixels",
+        path.display()
+    );
+}
+
+fn check_svg(path: &Path, title_parts: &[&str]) {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(!text.is_empty(), "{}", path.display());
+    assert!(text.contains("<svg"), "{}", path.display());
+    for part in title_parts {
+        assert!(text.contains(part), "{}: no {part:?}", path.display());
+    }
+}
+
+#[test]
+fn every_figure_is_written_and_drawn() {
+    let (a, b, c) = (synthetic(0.0), synthetic(1.0), synthetic(2.0));
+    let runs = [
+        Series {
+            label: "UESMC",
+            rows: &a,
+            has_estimate: true,
+        },
+        Series {
+            label: "NNSMC",
+            rows: &b,
+            has_estimate: true,
+        },
+        Series {
+            label: "PID",
+            rows: &c,
+            has_estimate: false,
+        },
+    ];
+    let dir = temp_dir("all");
+    let written = write_figures(&dir, "paper gains", 0.5, &runs).unwrap();
+    let expected = expected_files(&dir);
+    assert_eq!(written, expected);
+    let titles = [
+        "Tracking of the spherical shell",
+        "Pendulum in the balance subsystem",
+        "Pendulum in the velocity subsystem",
+        "Uncertainty estimation",
+        "Control torques",
+    ];
+    for (stem, title) in STEMS.iter().zip(titles) {
+        check_png(&dir.join(format!("{stem}.png")));
+        check_svg(&dir.join(format!("{stem}.svg")), &[title, "paper gains"]);
+    }
+    // Legends carry the labels.
+    let fig7 = std::fs::read_to_string(dir.join("fig7_balance_pendulum.svg")).unwrap();
+    for label in ["UESMC x3d", "NNSMC x3", "PID x3d", "reference (true Ξx)"] {
+        assert!(fig7.contains(label), "fig7 legend lacks {label:?}");
+    }
+    let fig9 = std::fs::read_to_string(dir.join("fig9_estimates.svg")).unwrap();
+    assert!(fig9.contains("UESMC estimate") && fig9.contains("true Ξy"));
+    assert!(!fig9.contains("PID estimate"), "PID has no estimator");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn nan_diverged_and_empty_runs_do_not_panic() {
+    let mut bad = synthetic(1.0);
+    for row in bad.iter_mut().skip(300).step_by(7) {
+        row.x = [f64::NAN; 8];
+        row.estimate[0] = f64::INFINITY;
+        row.torque = [f64::NEG_INFINITY, f64::NAN];
+    }
+    bad.truncate(900); // diverged at 9 s
+    bad[899].x[0] = 1e200;
+    let mut flat = synthetic(0.0);
+    for row in &mut flat {
+        row.x = [0.25; 8];
+        row.torque = [0.0; 2];
+        row.estimate = [1.0, 1.0];
+    }
+    let all_nan: Vec<Row> = synthetic(2.0)
+        .into_iter()
+        .map(|mut r| {
+            r.x = [f64::NAN; 8];
+            r.t = if r.t > 1.0 { f64::NAN } else { r.t };
+            r
+        })
+        .collect();
+    let runs = [
+        Series {
+            label: "diverging",
+            rows: &bad,
+            has_estimate: true,
+        },
+        Series {
+            label: "empty",
+            rows: &[],
+            has_estimate: true,
+        },
+        Series {
+            label: "flat",
+            rows: &flat,
+            has_estimate: true,
+        },
+        Series {
+            label: "all NaN",
+            rows: &all_nan,
+            has_estimate: false,
+        },
+    ];
+    let dir = temp_dir("bad");
+    let written = write_figures(&dir, "bad data", f64::NAN, &runs).unwrap();
+    assert_eq!(written, expected_files(&dir));
+    for path in &written {
+        assert!(std::fs::metadata(path).unwrap().len() > 0);
+    }
+    check_png(&dir.join("fig6_shell_tracking.png"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn no_runs_at_all_still_gives_empty_axes() {
+    let dir = temp_dir("none");
+    let written = write_figures(&dir, "", 0.5, &[]).unwrap();
+    assert_eq!(written.len(), 2 * STEMS.len());
+    let empty: [Series; 1] = [Series {
+        label: "UESMC",
+        rows: &[],
+        has_estimate: true,
+    }];
+    write_figures(&dir, "empty", 0.5, &empty).unwrap();
+    let svg = std::fs::read_to_string(dir.join("torques.svg")).unwrap();
+    assert!(svg.contains("UESMC (no data)"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn io_failure_is_one_line_naming_the_file() {
+    let dir = temp_dir("io");
+    // A file where the figures' folder should be.
+    let blocker = dir.join("not-a-folder");
+    std::fs::write(&blocker, b"x").unwrap();
+    let rows = synthetic(0.0);
+    let runs = [Series {
+        label: "UESMC",
+        rows: &rows,
+        has_estimate: true,
+    }];
+    let e = write_figures(&blocker, "x", 0.5, &runs).unwrap_err();
+    assert!(e.contains("not-a-folder") && !e.contains('\n'), "{e}");
+    // A folder where one figure's file should be.
+    let out = dir.join("out");
+    std::fs::create_dir_all(out.join("fig9_estimates.svg")).unwrap();
+    let e = write_figures(&out, "x", 0.5, &runs).unwrap_err();
+    assert!(e.contains("fig9_estimates.svg") && !e.contains('\n'), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
