@@ -130,3 +130,92 @@ mod tests {
         );
     }
 }
+
+/// The subsystem a disturbance acts on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    /// Σ_X: added to Ξx.
+    Balance,
+    /// Σ_Y: added to Ξy.
+    Velocity,
+}
+
+impl Channel {
+    /// The name in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Channel::Balance => "balance",
+            Channel::Velocity => "velocity",
+        }
+    }
+
+    /// 0 for Σ_X, 1 for Σ_Y.
+    pub fn index(self) -> usize {
+        match self {
+            Channel::Balance => 0,
+            Channel::Velocity => 1,
+        }
+    }
+}
+
+/// A rectangular torque pulse, added to Ξ of one subsystem on [start, start + duration).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pulse {
+    /// Which subsystem.
+    pub channel: Channel,
+    /// Start time, s.
+    pub start: f64,
+    /// Length, s.
+    pub duration: f64,
+    /// Torque added to Ξ while active, N·m (positive resists +p motion like Ξ does).
+    pub torque: f64,
+}
+
+impl Pulse {
+    /// The pulse's torque at time `t` (0 outside it).
+    pub fn at(&self, t: f64) -> f64 {
+        if t >= self.start && t < self.start + self.duration {
+            self.torque
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Ξx(t), Ξy(t): the schedules plus every active pulse.
+pub fn total(eccentric: &Schedule, friction: &Schedule, pulses: &[Pulse], t: f64) -> [f64; 2] {
+    let mut xi = [eccentric.at(t), friction.at(t)];
+    for p in pulses {
+        xi[p.channel.index()] += p.at(t);
+    }
+    xi
+}
+
+#[cfg(test)]
+mod pulse_tests {
+    use super::*;
+
+    #[test]
+    fn pulses_add_to_their_channel_only_while_active() {
+        let e = Schedule::constant(1.0);
+        let f = Schedule::constant(0.5);
+        let pulses = [
+            Pulse {
+                channel: Channel::Velocity,
+                start: 2.0,
+                duration: 0.5,
+                torque: 0.3,
+            },
+            Pulse {
+                channel: Channel::Balance,
+                start: 2.25,
+                duration: 0.1,
+                torque: -0.2,
+            },
+        ];
+        assert_eq!(total(&e, &f, &pulses, 1.99), [1.0, 0.5]);
+        assert_eq!(total(&e, &f, &pulses, 2.0), [1.0, 0.8]);
+        assert_eq!(total(&e, &f, &pulses, 2.3), [0.8, 0.8]);
+        assert_eq!(total(&e, &f, &pulses, 2.5), [1.0, 0.5]);
+    }
+}

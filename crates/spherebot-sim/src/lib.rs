@@ -4,11 +4,14 @@
 //! controller sampled and held, scenarios from TOML files, logs and output.
 #![deny(missing_docs)]
 
+pub mod actuator;
 pub mod disturbance;
 pub mod integrator;
 pub mod metrics;
 pub mod output;
 pub mod reproduce;
+pub mod rng;
 pub mod run;
 pub mod scenario;
+pub mod sensor;
 pub mod summary;

@@ -16,6 +16,14 @@ pub fn simulate_with_metrics<F: Real>(scenario: &Scenario) -> (RunLog, Metrics) 
         ControllerKind::Uesmc | ControllerKind::Nnsmc
     );
     let mut acc = Accumulator::new(scenario.reference_velocity, has_estimate);
+    if let Some(first) = scenario
+        .pulses
+        .iter()
+        .map(|p| p.start)
+        .min_by(f64::total_cmp)
+    {
+        acc = acc.with_event(first);
+    }
     let every = (scenario.output_period / scenario.step).round().max(1.0) as u64;
     let mut rows = Vec::with_capacity((scenario.duration / scenario.output_period) as usize + 2);
     let mut k = 0u64;
@@ -103,6 +111,12 @@ pub struct Metrics {
     pub tv_tau_x: f64,
     /// Total variation of τy per second, N·m/s.
     pub tv_tau_y: f64,
+    /// The obstacle's effect on the balance (the headline number of section
+    /// 5): x1 − x1(t0) of largest magnitude over [t0, t0 + 3 s], t0 the start
+    /// of the first disturbance pulse, rad; null without pulses.
+    pub obstacle_x1_peak: Option<f64>,
+    /// The deepest shell-rate dip there: min e6 over [t0, t0 + 3 s], rad/s.
+    pub obstacle_e6_min: Option<f64>,
     /// Controller samples at which the asin guard of (16) fired.
     pub asin_clamps: u64,
     /// Controller samples at which the output was held.
@@ -111,8 +125,11 @@ pub struct Metrics {
     pub diverged: DivergedField,
 }
 
+/// The window after the first pulse over which the obstacle metrics are taken, s.
+pub const OBSTACLE_WINDOW: f64 = 3.0;
+
 /// The names of every key of `metrics.json`, in order.
-pub const METRIC_NAMES: [&str; 26] = [
+pub const METRIC_NAMES: [&str; 28] = [
     "iae_x1",
     "x1_final",
     "x1_min",
@@ -136,6 +153,8 @@ pub const METRIC_NAMES: [&str; 26] = [
     "max_abs_tau_y",
     "tv_tau_x",
     "tv_tau_y",
+    "obstacle_x1_peak",
+    "obstacle_e6_min",
     "asin_clamps",
     "faults",
     "diverged",
@@ -210,6 +229,11 @@ pub struct Accumulator {
     max_xi_y: f64,
     max_tau: [f64; 2],
     tv_tau: [f64; 2],
+    /// t0 of the obstacle metrics, and x1(t0), the peak and the dip once seen.
+    event: Option<f64>,
+    event_x1: Option<f64>,
+    event_peak: f64,
+    event_dip: f64,
 }
 
 impl Accumulator {
@@ -234,7 +258,17 @@ impl Accumulator {
             max_xi_y: 0.0,
             max_tau: [0.0; 2],
             tv_tau: [0.0; 2],
+            event: None,
+            event_x1: None,
+            event_peak: 0.0,
+            event_dip: f64::INFINITY,
         }
+    }
+
+    /// Also measures the response to an event (an obstacle) starting at `t0`.
+    pub fn with_event(mut self, t0: f64) -> Self {
+        self.event = Some(t0);
+        self
     }
 
     /// Adds one integration step's row.
@@ -263,6 +297,15 @@ impl Accumulator {
             }
         }
         self.max_xi_y = self.max_xi_y.max((r.estimate[1] - r.disturbance[1]).abs());
+        if let Some(t0) = self.event {
+            if t >= t0 && t <= t0 + OBSTACLE_WINDOW {
+                let base = *self.event_x1.get_or_insert(x1);
+                if (x1 - base).abs() > self.event_peak.abs() {
+                    self.event_peak = x1 - base;
+                }
+                self.event_dip = self.event_dip.min(e6);
+            }
+        }
         self.last = Some(*r);
     }
 
@@ -305,6 +348,8 @@ impl Accumulator {
             max_abs_tau_y: self.max_tau[1],
             tv_tau_x: per_second(self.tv_tau[0]),
             tv_tau_y: per_second(self.tv_tau[1]),
+            obstacle_x1_peak: self.event_x1.map(|_| self.event_peak),
+            obstacle_e6_min: self.event_x1.map(|_| self.event_dip),
             asin_clamps,
             faults,
             diverged: match diverged {
@@ -378,6 +423,52 @@ mod tests {
             (settle.time().unwrap() - ts).abs() <= h,
             "{:?} vs {ts}",
             settle.time()
+        );
+    }
+
+    /// An obstacle at t0 = 1 s: x1 = 0.2 − 0.05·sin(2π(t − 1)) on [1, 1.5), so
+    /// x1 − x1(t0) peaks at −0.05 at t = 1.25; e6 dips to −0.3 there. An
+    /// earlier, larger excursion (before t0) and a later one (after t0 + 3 s) do not count.
+    #[test]
+    fn obstacle_metrics_measure_only_the_window() {
+        let mut acc = Accumulator::new(0.5, true).with_event(1.0);
+        for t in samples(1e-3, 6.0) {
+            let bump = if (1.0..1.5).contains(&t) {
+                (std::f64::consts::TAU * (t - 1.0)).sin()
+            } else {
+                0.0
+            };
+            let outside = if t < 0.5 || t > 4.5 { 1.0 } else { 0.0 };
+            let mut x = [0.0; 8];
+            x[0] = 0.2 - 0.05 * bump + outside;
+            x[5] = 0.5 - 0.3 * bump - outside;
+            acc.push(&Row {
+                t,
+                x,
+                torque: [0.0; 2],
+                disturbance: [0.0; 2],
+                estimate: [0.0; 2],
+                pendulum_reference: [0.0; 2],
+                true_reference: [0.0; 2],
+                faults: Default::default(),
+            });
+        }
+        let m = acc.finish(0, 0, None);
+        assert!(
+            (m.obstacle_x1_peak.unwrap() + 0.05).abs() < 1e-9,
+            "{:?}",
+            m.obstacle_x1_peak
+        );
+        assert!(
+            (m.obstacle_e6_min.unwrap() + 0.3).abs() < 1e-9,
+            "{:?}",
+            m.obstacle_e6_min
+        );
+        assert_eq!(
+            Accumulator::new(0.5, true)
+                .finish(0, 0, None)
+                .obstacle_x1_peak,
+            None
         );
     }
 

@@ -1,8 +1,11 @@
 //! The closed loop in time: RK4 steps of the plant, the controller sampled
 //! every `control_period` and held in between, rows logged every `output_period`.
 
+use crate::actuator::Actuator;
+use crate::disturbance;
 use crate::integrator::rk4_step;
 use crate::scenario::{ControllerKind, Scenario};
+use crate::sensor::Sensor;
 use spherebot_core::controller::{Controller, ControllerConfig, Faults, Measurement, Output};
 use spherebot_core::{CoupledTerms, GainSet, Nnsmc, ParamError, Pid, Plant, Real, State, Uesmc};
 
@@ -34,7 +37,7 @@ impl<F: Real> AnyController<F> {
             })?;
         }
         let config = ControllerConfig {
-            params: s.robot.cast::<F>(),
+            params: s.controller.model.unwrap_or(s.robot).cast::<F>(),
             gains: gains.cast::<F>(),
             period: F::of(s.control_period),
             shell_velocity: F::of(s.reference_velocity),
@@ -66,7 +69,8 @@ pub struct Row {
     pub t: f64,
     /// x1..x8.
     pub x: State<f64>,
-    /// (τx, τy) held at t, N·m.
+    /// (τx, τy) applied at t and held over the next step (after the
+    /// actuator's limits), N·m.
     pub torque: [f64; 2],
     /// True (Ξx, Ξy) at t, N·m.
     pub disturbance: [f64; 2],
@@ -160,10 +164,13 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
     let plant = Plant::new(s.robot);
     let steps_per_control = (s.control_period / s.step).round().max(1.0) as u64;
     let total_steps = (s.duration / s.step).round() as u64;
-    let xi = |t: f64| [s.eccentric_torque.at(t), s.rolling_friction.at(t)];
+    let xi = |t: f64| disturbance::total(&s.eccentric_torque, &s.rolling_friction, &s.pulses, t);
+    let mut sensor = Sensor::new(s.sensor.clone());
+    let mut actuator = Actuator::new(s.actuator);
 
     let mut x = s.initial;
-    let mut torque = [0.0; 2];
+    let mut command = [0.0; 2];
+    let mut torque;
     let mut estimate = [0.0; 2];
     let mut pendulum_reference = [0.0; 2];
     let mut faults = Faults::default();
@@ -174,13 +181,13 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
         if k.is_multiple_of(steps_per_control) {
             let m = Measurement {
                 t: F::of(t),
-                x: x.map(F::of),
+                x: sensor.measure(&x).map(F::of),
                 true_disturbance: disturbance.map(F::of),
             };
             match controller.update(&m) {
                 Some(out) => {
                     let d = out.diagnostics;
-                    torque = out.torque.map(F::to_f64_lossy);
+                    command = out.torque.map(F::to_f64_lossy);
                     estimate = d.estimate.map(F::to_f64_lossy);
                     pendulum_reference = d.pendulum_reference.map(F::to_f64_lossy);
                     faults = d.faults;
@@ -193,6 +200,7 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
                 }
             }
         }
+        torque = actuator.apply(command, s.step);
         observe(&Row {
             t,
             x,

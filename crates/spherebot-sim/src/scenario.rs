@@ -1,6 +1,8 @@
 //! Scenario files (TOML): what to simulate, with which robot and controller.
 
-use crate::disturbance::Schedule;
+use crate::actuator::ActuatorModel;
+use crate::disturbance::{Channel, Pulse, Schedule};
+use crate::sensor::{Dropout, SensorModel};
 use spherebot_core::{Preset, RobotParams};
 
 /// Which controller closes the loop.
@@ -56,6 +58,10 @@ pub struct ControllerSpec {
     /// `[controller.overrides]`: single gains by paper name, applied in order
     /// on top of the preset (names checked against `spherebot_core::gains::GAIN_NAMES`).
     pub overrides: Vec<(&'static str, f64)>,
+    /// `[controller.model]`: the controller's model of the robot, when it
+    /// differs from the plant's `[robot]` (parameter mismatch); keys left out
+    /// take the plant's values.
+    pub model: Option<RobotParams<f64>>,
 }
 
 /// A whole scenario.
@@ -81,6 +87,12 @@ pub struct Scenario {
     pub eccentric_torque: Schedule,
     /// `[disturbance] rolling_friction`: Ξy(t), N·m.
     pub rolling_friction: Schedule,
+    /// `[[disturbance.pulse]]`: torque pulses added to Ξx or Ξy.
+    pub pulses: Vec<Pulse>,
+    /// `[sensor]`: what the controller measures (perfect by default).
+    pub sensor: SensorModel,
+    /// `[actuator]`: torque and slew limits (none by default).
+    pub actuator: ActuatorModel,
     /// `[controller]`.
     pub controller: ControllerSpec,
 }
@@ -197,10 +209,14 @@ impl Scenario {
             eccentric_torque: Schedule::constant(section4_eccentric_torque()),
             rolling_friction: Schedule::new(SECTION4_ROLLING_FRICTION.to_vec())
                 .expect("the section-4 schedule is sorted and finite"),
+            pulses: Vec::new(),
+            sensor: SensorModel::default(),
+            actuator: ActuatorModel::default(),
             controller: ControllerSpec {
                 kind: ControllerKind::Uesmc,
                 gains: Preset::Paper,
                 overrides: Vec::new(),
+                model: None,
             },
         }
     }
@@ -238,6 +254,8 @@ struct RawScenario {
     initial: Option<RawInitial>,
     reference: Option<RawReference>,
     disturbance: Option<RawDisturbance>,
+    sensor: Option<RawSensor>,
+    actuator: Option<RawActuator>,
     controller: Option<RawController>,
 }
 
@@ -275,6 +293,51 @@ struct RawReference {
 struct RawDisturbance {
     eccentric_torque: Leaf,
     rolling_friction: Leaf,
+    pulse: Option<Vec<RawPulse>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table disturbance.pulse")]
+struct RawPulse {
+    channel: Leaf,
+    start: Leaf,
+    duration: Leaf,
+    torque: Leaf,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table sensor")]
+struct RawSensor {
+    seed: Leaf,
+    angle_noise: Leaf,
+    rate_noise: Leaf,
+    angle_bias: Leaf,
+    rate_bias: Leaf,
+    angle_resolution: Leaf,
+    rate_resolution: Leaf,
+    dropout_probability: Leaf,
+    dropout: Leaf,
+    delay: Leaf,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table actuator")]
+struct RawActuator {
+    torque_limit: Leaf,
+    rate_limit: Leaf,
+}
+
+/// `[controller.model]`: the keys of `[robot]`. The fields are declared in a
+/// different order from `RawRobot` on purpose: serde's unknown-key message
+/// lists them in order, and [`TABLES`] tells the tables apart by the first.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "table controller.model")]
+struct RawModel {
+    pendulum_mass: Leaf,
+    shell_mass: Leaf,
+    shell_radius: Leaf,
+    pendulum_length: Leaf,
+    gravity: Leaf,
 }
 
 #[derive(Deserialize)]
@@ -283,18 +346,23 @@ struct RawController {
     kind: Leaf,
     gains: Leaf,
     overrides: Option<BTreeMap<String, Spanned<Value>>>,
+    model: Option<RawModel>,
 }
 
 /// The tables of the format, by dotted name, and the first key of each
 /// (serde's unknown-field message lists the expected keys in order, which
 /// tells which table the unknown key was found in).
-const TABLES: [(&str, &str); 6] = [
+const TABLES: [(&str, &str); 10] = [
     ("", "name"),
     ("robot", "shell_mass"),
     ("initial", "x1"),
     ("reference", "velocity"),
     ("disturbance", "eccentric_torque"),
+    ("disturbance.pulse", "channel"),
+    ("sensor", "seed"),
+    ("actuator", "torque_limit"),
     ("controller", "kind"),
+    ("controller.model", "pendulum_mass"),
 ];
 
 /// `table.key`, or `key` at the top level.
@@ -553,18 +621,214 @@ impl Parser<'_> {
             if let Some(v) = &d.rolling_friction {
                 s.rolling_friction = self.schedule("disturbance.rolling_friction", v)?;
             }
+            for (i, p) in d.pulse.iter().flatten().enumerate() {
+                s.pulses.push(self.pulse(i, p)?);
+            }
+        }
+        if let Some(sensor) = &raw.sensor {
+            s.sensor = self.sensor(sensor)?;
+        }
+        if let Some(a) = &raw.actuator {
+            s.actuator = self.actuator(a)?;
         }
         if let Some(c) = &raw.controller {
             s.controller = self.controller(c)?;
+            if let Some(m) = &c.model {
+                let mut params = s.robot;
+                let as_robot = RawRobot {
+                    shell_mass: m.shell_mass.clone(),
+                    pendulum_mass: m.pendulum_mass.clone(),
+                    shell_radius: m.shell_radius.clone(),
+                    pendulum_length: m.pendulum_length.clone(),
+                    gravity: m.gravity.clone(),
+                };
+                self.robot_in("controller.model", &as_robot, &mut params)?;
+                s.controller.model = Some(params);
+            }
         }
         Ok(s)
+    }
+
+    /// A number ≥ 0 (default when absent).
+    fn non_negative(&self, key: &str, leaf: &Leaf, default: f64) -> Result<f64, ScenarioError> {
+        let Some(v) = leaf else { return Ok(default) };
+        let x = self.finite(key, v)?;
+        if x >= 0.0 {
+            Ok(x)
+        } else {
+            self.error(
+                key,
+                Some(v.span()),
+                format!("must not be negative (got {x})"),
+            )
+        }
+    }
+
+    /// A whole number ≥ 0 (default when absent).
+    fn count(&self, key: &str, leaf: &Leaf, default: u64) -> Result<u64, ScenarioError> {
+        let Some(v) = leaf else { return Ok(default) };
+        match v.get_ref() {
+            Value::Integer(i) if *i >= 0 => Ok(*i as u64),
+            other => self.error(
+                key,
+                Some(v.span()),
+                format!("must be a whole number ≥ 0 (got {})", describe(other)),
+            ),
+        }
+    }
+
+    /// `[a, b]`: one positive number per channel (τx, τy); infinite when absent.
+    fn per_channel(&self, key: &str, leaf: &Leaf) -> Result<[f64; 2], ScenarioError> {
+        let Some(v) = leaf else {
+            return Ok([f64::INFINITY; 2]);
+        };
+        let shape = |got: &Value| {
+            self.error(
+                key,
+                Some(v.span()),
+                format!(
+                    "must be [balance, velocity], two positive numbers in N·m or N·m/s (got {})",
+                    describe(got)
+                ),
+            )
+        };
+        let Value::Array(items) = v.get_ref() else {
+            return shape(v.get_ref());
+        };
+        if items.len() != 2 {
+            return shape(v.get_ref());
+        }
+        let mut out = [0.0; 2];
+        for (o, item) in out.iter_mut().zip(items) {
+            *o = match item {
+                Value::Float(x) => *x,
+                Value::Integer(i) => *i as f64,
+                other => return shape(other),
+            };
+            if !(o.is_finite() && *o > 0.0) {
+                return self.error(
+                    key,
+                    Some(v.span()),
+                    format!("must hold finite positive numbers (got {o})"),
+                );
+            }
+        }
+        Ok(out)
+    }
+
+    fn pulse(&self, i: usize, p: &RawPulse) -> Result<Pulse, ScenarioError> {
+        let key = |k: &str| format!("disturbance.pulse[{i}].{k}");
+        let channel = match &p.channel {
+            None => return self.error(&key("channel"), None, "is required (balance or velocity)"),
+            Some(v) => match self.string(&key("channel"), v)? {
+                "balance" => Channel::Balance,
+                "velocity" => Channel::Velocity,
+                other => {
+                    return self.error(
+                        &key("channel"),
+                        Some(v.span()),
+                        format!("unknown channel {other:?} (valid: balance, velocity)"),
+                    )
+                }
+            },
+        };
+        let need = |k: &str, leaf: &Leaf| match leaf {
+            Some(v) => self.finite(&key(k), v),
+            None => self.error(&key(k), None, "is required"),
+        };
+        let start = need("start", &p.start)?;
+        let duration = need("duration", &p.duration)?;
+        let torque = need("torque", &p.torque)?;
+        if start < 0.0 {
+            return self.error(
+                &key("start"),
+                p.start.as_ref().map(|v| v.span()),
+                format!("must not be negative (got {start})"),
+            );
+        }
+        if duration <= 0.0 {
+            return self.error(
+                &key("duration"),
+                p.duration.as_ref().map(|v| v.span()),
+                format!("must be positive (got {duration})"),
+            );
+        }
+        Ok(Pulse {
+            channel,
+            start,
+            duration,
+            torque,
+        })
+    }
+
+    fn sensor(&self, r: &RawSensor) -> Result<SensorModel, ScenarioError> {
+        let d = SensorModel::default();
+        let k = |name: &str| dotted("sensor", name);
+        let dropout_probability =
+            self.non_negative(&k("dropout_probability"), &r.dropout_probability, 0.0)?;
+        if dropout_probability > 1.0 {
+            return self.error(
+                &k("dropout_probability"),
+                r.dropout_probability.as_ref().map(|v| v.span()),
+                format!("must be a probability in [0, 1] (got {dropout_probability})"),
+            );
+        }
+        let dropout = match &r.dropout {
+            None => d.dropout,
+            Some(v) => match self.string(&k("dropout"), v)? {
+                "hold" => Dropout::Hold,
+                "nan" => Dropout::Nan,
+                other => {
+                    return self.error(
+                        &k("dropout"),
+                        Some(v.span()),
+                        format!("unknown dropout {other:?} (valid: hold, nan)"),
+                    )
+                }
+            },
+        };
+        let bias = |name: &str, leaf: &Leaf| match leaf {
+            Some(v) => self.finite(&k(name), v),
+            None => Ok(0.0),
+        };
+        Ok(SensorModel {
+            seed: self.count(&k("seed"), &r.seed, d.seed)?,
+            angle_noise: self.non_negative(&k("angle_noise"), &r.angle_noise, 0.0)?,
+            rate_noise: self.non_negative(&k("rate_noise"), &r.rate_noise, 0.0)?,
+            angle_bias: bias("angle_bias", &r.angle_bias)?,
+            rate_bias: bias("rate_bias", &r.rate_bias)?,
+            angle_resolution: self.non_negative(
+                &k("angle_resolution"),
+                &r.angle_resolution,
+                0.0,
+            )?,
+            rate_resolution: self.non_negative(&k("rate_resolution"), &r.rate_resolution, 0.0)?,
+            dropout_probability,
+            dropout,
+            delay: self.count(&k("delay"), &r.delay, 0)? as usize,
+        })
+    }
+
+    fn actuator(&self, r: &RawActuator) -> Result<ActuatorModel, ScenarioError> {
+        Ok(ActuatorModel {
+            torque_limit: self.per_channel("actuator.torque_limit", &r.torque_limit)?,
+            rate_limit: self.per_channel("actuator.rate_limit", &r.rate_limit)?,
+        })
     }
 
     /// serde will build a struct from an array (positionally); a section must
     /// be a table, so check the shape against the untyped document.
     fn check_tables(&self) -> Result<(), ScenarioError> {
         let doc: toml::Table = toml::from_str(self.text).map_err(|e| self.toml_error(&e))?;
-        for key in ["robot", "initial", "reference", "disturbance", "controller"] {
+        for key in [
+            "robot",
+            "initial",
+            "reference",
+            "disturbance",
+            "sensor",
+            "actuator",
+            "controller",
+        ] {
             if let Some(v) = doc.get(key) {
                 if !v.is_table() {
                     // The untyped document has no spans: find `key =` by eye.
@@ -585,6 +849,16 @@ impl Parser<'_> {
     }
 
     fn robot(&self, raw: &RawRobot, robot: &mut RobotParams<f64>) -> Result<(), ScenarioError> {
+        self.robot_in("robot", raw, robot)
+    }
+
+    /// The keys of `[robot]` under the table `table` (`robot` or `controller.model`).
+    fn robot_in(
+        &self,
+        table: &str,
+        raw: &RawRobot,
+        robot: &mut RobotParams<f64>,
+    ) -> Result<(), ScenarioError> {
         let fields = [
             ("shell_mass", &raw.shell_mass, &mut robot.shell_mass),
             (
@@ -603,7 +877,7 @@ impl Parser<'_> {
         let mut spans = Vec::new();
         for (field, leaf, slot) in fields {
             if let Some(v) = leaf {
-                *slot = self.number(&dotted("robot", field), v)?;
+                *slot = self.number(&dotted(table, field), v)?;
                 spans.push((field, v.span()));
             }
         }
@@ -620,7 +894,7 @@ impl Parser<'_> {
                 .find(|(f, _)| *f == e.field)
                 .map(|(_, s)| s.clone());
             self.error(
-                &dotted("robot", e.field),
+                &dotted(table, e.field),
                 span,
                 format!("{} (got {value})", e.problem),
             )
