@@ -8,10 +8,10 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::error::ErrorKind;
 use clap::{Args, Parser, Subcommand};
 use spherebot_core::Preset;
-use spherebot_plot::{write_figures, Series};
+use spherebot_plot::{write_figures, write_section5_figures, Series};
 use spherebot_sim::metrics::simulate_with_metrics;
 use spherebot_sim::output::{write_json_file, write_text_file, write_trajectory_file};
-use spherebot_sim::reproduce::reproduce;
+use spherebot_sim::reproduce::{reproduce, Run, CONTROLLERS};
 use spherebot_sim::scenario::{ControllerKind, Scenario};
 use spherebot_sim::summary::{summary_json, summary_markdown};
 use std::io::Write;
@@ -48,7 +48,10 @@ enum Command {
     /// into DIR: <controller>-<preset>.csv and <controller>-<preset>.metrics.json
     /// per run; summary.md and summary.json (the metrics side by side);
     /// figures/<preset>/{fig6_shell_tracking, fig7_balance_pendulum,
-    /// fig8_velocity_pendulum, fig9_estimates, torques}.{png,svg}. Prints the
+    /// fig8_velocity_pendulum, fig9_estimates, torques}.{png,svg}. Then the
+    /// same for the section-5 experiment (default scenarios/paper-section-5.toml,
+    /// the robot passing a rod) into DIR/section-5/, with Figs. 10 and 11 and
+    /// the largest inclination at the obstacle beside the paper's. Prints the
     /// summary. Exit code 0, or 1 on any error (one line on stderr); a run
     /// that diverges is reported in its metrics, not as an error.
     Reproduce(ReproduceArgs),
@@ -68,7 +71,15 @@ struct ReproduceArgs {
     )]
     scenario: PathBuf,
 
-    /// Shortens (or lengthens) the scenario's duration, s [default: the scenario's].
+    /// The section-5 experiment (the obstacle), written into DIR/section-5/.
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "scenarios/paper-section-5.toml"
+    )]
+    section5: PathBuf,
+
+    /// Shortens (or lengthens) both scenarios' duration, s [default: the scenarios'].
     #[arg(long, value_name = "SECONDS")]
     duration: Option<f64>,
 }
@@ -231,24 +242,84 @@ fn simulate_command(args: &SimulateArgs) -> Result<(), Failure> {
 }
 
 fn reproduce_command(args: &ReproduceArgs) -> Result<(), Failure> {
-    let mut scenario =
-        Scenario::from_file(&args.scenario).map_err(|e| Failure::Error(e.to_string()))?;
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d >= scenario.step) {
-            return Err(Failure::Error(format!(
-                "--duration: must be finite and at least the step {} s (got {d})",
-                scenario.step
-            )));
+    let load = |path: &std::path::Path| -> Result<Scenario, Failure> {
+        let mut s = Scenario::from_file(path).map_err(|e| Failure::Error(e.to_string()))?;
+        if let Some(d) = args.duration {
+            if !(d.is_finite() && d >= s.step) {
+                return Err(Failure::Error(format!(
+                    "--duration: must be finite and at least the step {} s (got {d})",
+                    s.step
+                )));
+            }
+            s.duration = d;
         }
-        scenario.duration = d;
+        Ok(s)
+    };
+    let section4 = load(&args.scenario)?;
+    let section5 = load(&args.section5)?;
+
+    let v4 = section4.reference_velocity;
+    let (md4, _) = comparison(&args.out, &section4, |dir, subtitle, series| {
+        write_figures(dir, subtitle, v4, series)
+    })?;
+    // Fig. 10 zooms on the obstacle: from 1 s before the first pulse to 4 s after.
+    let t0 = section5
+        .pulses
+        .iter()
+        .map(|p| p.start)
+        .min_by(f64::total_cmp)
+        .unwrap_or(0.0);
+    let v5 = section5.reference_velocity;
+    let dir5 = args.out.join("section-5");
+    let (md5, runs5) = comparison(&dir5, &section5, |dir, subtitle, series| {
+        write_section5_figures(dir, subtitle, v5, (t0 - 1.0, t0 + 4.0), series)
+    })?;
+
+    let mut headline = String::from(
+        "\n## Section 5: largest inclination at the obstacle, obstacle_x1_peak (rad)\n\n\
+         | gains | UESMC | NNSMC | PID |\n|---|---:|---:|---:|\n\
+         | paper's experiment (Fig. 10a) | -1.0e-3 | -2.2e-3 | -4.8e-3 |\n",
+    );
+    for preset in Preset::ALL {
+        headline += &format!("| `{}` (simulated) |", preset.name());
+        for c in CONTROLLERS {
+            let peak = runs5
+                .iter()
+                .find(|r| r.preset == preset && r.controller == c)
+                .and_then(|r| r.metrics.obstacle_x1_peak);
+            headline += &match peak {
+                Some(p) => format!(" {p:.2e} |"),
+                None => " — |".to_string(),
+            };
+        }
+        headline += "\n";
     }
-    let dir = &args.out;
+    write_text_file(&format!("{md5}{headline}"), &dir5.join("summary.md"))
+        .map_err(Failure::Error)?;
+    let _ = writeln!(
+        std::io::stdout(),
+        "{md4}\n{headline}\nwritten to {} (section 5: {})",
+        args.out.display(),
+        dir5.display()
+    );
+    Ok(())
+}
+
+/// Runs `scenario` with every controller under every preset and writes into
+/// `dir` a CSV and a metrics file per run, summary.json, summary.md and the
+/// figures drawn by `draw` into figures/<preset>/. Returns the summary table
+/// and the runs.
+fn comparison(
+    dir: &std::path::Path,
+    scenario: &Scenario,
+    draw: impl Fn(&std::path::Path, &str, &[Series]) -> Result<Vec<PathBuf>, String>,
+) -> Result<(String, Vec<Run>), Failure> {
     let mkdir = |d: &std::path::Path| {
         std::fs::create_dir_all(d)
             .map_err(|e| Failure::Error(format!("cannot create directory {}: {e}", d.display())))
     };
     mkdir(dir)?;
-    let runs = reproduce(&scenario);
+    let runs = reproduce(scenario);
     for r in &runs {
         let stem = r.stem();
         write_trajectory_file(&r.log.rows, &dir.join(format!("{stem}.csv")))
@@ -275,16 +346,9 @@ fn reproduce_command(args: &ReproduceArgs) -> Result<(), Failure> {
             .collect();
         let fig_dir = dir.join("figures").join(preset.name());
         mkdir(&fig_dir)?;
-        let subtitle = format!("{} gains", preset.name());
-        write_figures(&fig_dir, &subtitle, scenario.reference_velocity, &series)
-            .map_err(Failure::Error)?;
+        draw(&fig_dir, &format!("{} gains", preset.name()), &series).map_err(Failure::Error)?;
     }
-    let _ = writeln!(
-        std::io::stdout(),
-        "{markdown}\nwritten to {}",
-        dir.display()
-    );
-    Ok(())
+    Ok((markdown, runs))
 }
 
 /// Writes one line to stderr (a closed stderr is ignored, never a panic).

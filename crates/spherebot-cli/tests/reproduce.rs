@@ -49,6 +49,8 @@ fn reproduce_writes_every_file() {
     let status = Command::new(env!("CARGO_BIN_EXE_spherebot"))
         .args(["reproduce", "--duration", "2", "--scenario"])
         .arg(scenario_file())
+        .arg("--section5")
+        .arg(scenario_file().with_file_name("paper-section-5.toml"))
         .arg("--out")
         .arg(&out)
         .output()
@@ -94,6 +96,21 @@ fn reproduce_writes_every_file() {
     }
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("## Gains: `paper`") && md.contains("## Gains: `corrected`"));
+
+    // Section 5: the same files, Figs. 10 and 11, and the obstacle headline.
+    let s5 = out.join("section-5");
+    for preset in ["paper", "corrected"] {
+        for c in ["uesmc", "nnsmc", "pid"] {
+            assert!(s5.join(format!("{c}-{preset}.csv")).is_file());
+            assert!(s5.join(format!("{c}-{preset}.metrics.json")).is_file());
+        }
+        for stem in spherebot_plot::SECTION5_STEMS {
+            assert_png_not_blank(&s5.join("figures").join(preset).join(format!("{stem}.png")));
+        }
+    }
+    let md5 = std::fs::read_to_string(s5.join("summary.md")).unwrap();
+    assert!(md5.contains("largest inclination at the obstacle"), "{md5}");
+    assert!(stdout.contains("obstacle_x1_peak"), "{stdout}");
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -105,6 +122,8 @@ fn reproduce_rejects_a_bad_duration_in_one_line() {
         .arg(&out)
         .arg("--scenario")
         .arg(scenario_file())
+        .arg("--section5")
+        .arg(scenario_file().with_file_name("paper-section-5.toml"))
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(1));

@@ -66,16 +66,132 @@ pub fn write_figures(
     std::fs::create_dir_all(dir)
         .map_err(|e| one_line(format!("cannot create {}: {e}", dir.display())))?;
     let x_range = time_range(runs);
-    let mut written = Vec::with_capacity(2 * STEMS.len());
-    for figure in figures(subtitle, reference_velocity, runs) {
+    let figures = figures(subtitle, reference_velocity, runs);
+    write_all(dir, figures.iter().map(|f| (f, x_range)))
+}
+
+/// Writes each figure over its time range as `<stem>.png` and `<stem>.svg`.
+fn write_all<'f>(
+    dir: &Path,
+    figures: impl Iterator<Item = (&'f Figure, (f64, f64))>,
+) -> Result<Vec<PathBuf>, String> {
+    let mut written = Vec::new();
+    for (figure, range) in figures {
         let png = dir.join(format!("{}.png", figure.stem));
-        guarded(&png, || write_png(&png, &figure, x_range))?;
+        guarded(&png, || write_png(&png, figure, range))?;
         written.push(png);
         let svg = dir.join(format!("{}.svg", figure.stem));
-        guarded(&svg, || write_svg(&svg, &figure, x_range))?;
+        guarded(&svg, || write_svg(&svg, figure, range))?;
         written.push(svg);
     }
     Ok(written)
+}
+
+/// The file stems written by [`write_section5_figures`], each as `.png` and `.svg`.
+pub const SECTION5_STEMS: [&str; 2] = ["fig10_obstacle", "fig11_velocity_error"];
+
+/// Writes the figures of the section-5 experiment as PNG and SVG into `dir`:
+/// Fig. 10, the shell around the obstacle over `window` = (t0, t1) s — (a) x1
+/// relative to its value at t0, (b) x6 with θ̇d — and Fig. 11, the velocity error e6 = x6 − θ̇d
+/// (a) and the velocity torque τy (b) over the whole run.
+pub fn write_section5_figures(
+    dir: &Path,
+    subtitle: &str,
+    reference_velocity: f64,
+    window: (f64, f64),
+    runs: &[Series],
+) -> Result<Vec<PathBuf>, String> {
+    register_bundled_font()?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| one_line(format!("cannot create {}: {e}", dir.display())))?;
+    let inside: Vec<Vec<Row>> = runs
+        .iter()
+        .map(|s| {
+            s.rows
+                .iter()
+                .filter(|r| r.t >= window.0 && r.t <= window.1)
+                .copied()
+                .collect()
+        })
+        .collect();
+    let zoomed: Vec<Series> = runs
+        .iter()
+        .zip(&inside)
+        .map(|(s, rows)| Series { rows, ..*s })
+        .collect();
+    let colour = colours(runs);
+    let per_run = |runs: &[Series], f: &dyn Fn(&Row) -> f64| -> Vec<Line> {
+        runs.iter()
+            .zip(&colour)
+            .map(|(s, &c)| line(s.label.into(), c, Dash::Solid, 2, segments(s.rows, f)))
+            .collect()
+    };
+    let zoom_range = time_range(&zoomed);
+    let full_range = time_range(runs);
+    let reference = |range, value: f64, label: String| {
+        line(label, BLACK, Dash::Dashed, 2, constant(range, value))
+    };
+
+    // x1 relative to its value when the window opens: PID's ~1 rad offset
+    // would otherwise hide the millimetre-scale bump of the others.
+    let x1: Vec<Line> = zoomed
+        .iter()
+        .zip(&colour)
+        .map(|(s, &c)| {
+            let x1_0 = s.rows.first().map_or(0.0, |r| r.x[0]);
+            line(
+                s.label.into(),
+                c,
+                Dash::Solid,
+                2,
+                segments(s.rows, |r| r.x[0] - x1_0),
+            )
+        })
+        .collect();
+    let mut x6 = per_run(&zoomed, &|r| r.x[5]);
+    x6.push(reference(
+        zoom_range,
+        reference_velocity,
+        format!("reference x6d = {} rad/s", short(reference_velocity)),
+    ));
+    let fig10 = Figure {
+        stem: SECTION5_STEMS[0],
+        title: title("Fig. 10: Passing the obstacle", subtitle),
+        panels: [
+            Panel {
+                caption: "(a) Shell position x1 − x1(window start), balance subsystem".into(),
+                y_desc: "x1 − x1(t0 − 1 s) (rad)".into(),
+                lines: x1,
+            },
+            Panel {
+                caption: "(b) Shell velocity x6, velocity subsystem".into(),
+                y_desc: "x6 (rad/s)".into(),
+                lines: x6,
+            },
+        ],
+    };
+    let mut e6 = per_run(runs, &|r| r.x[5] - reference_velocity);
+    e6.push(reference(full_range, 0.0, "zero error".into()));
+    let fig11 = Figure {
+        stem: SECTION5_STEMS[1],
+        title: title("Fig. 11: Velocity tracking error of the shell", subtitle),
+        panels: [
+            Panel {
+                caption: "(a) Shell velocity error x6 − x6d".into(),
+                y_desc: "x6 − x6d (rad/s)".into(),
+                lines: e6,
+            },
+            Panel {
+                caption: "(b) Velocity torque τy".into(),
+                y_desc: "τy (N·m)".into(),
+                lines: per_run(runs, &|r| r.torque[1]),
+            },
+        ],
+    };
+    write_all(
+        dir,
+        [(&fig10, zoom_range), (&fig11, full_range)].into_iter(),
+    )
 }
 
 // ---------------------------------------------------------------- font

@@ -112,8 +112,11 @@ pub struct Metrics {
     /// Total variation of τy per second, N·m/s.
     pub tv_tau_y: f64,
     /// The obstacle's effect on the balance (the headline number of section
-    /// 5): x1 − x1(t0) of largest magnitude over [t0, t0 + 3 s], t0 the start
-    /// of the first disturbance pulse, rad; null without pulses.
+    /// 5): the deviation of x1 from its straight-line course at t0,
+    /// x1 − (x1(t0) + x2(t0)·(t − t0)), of largest magnitude over
+    /// [t0, t0 + 3 s], t0 the start of the first disturbance pulse, rad; null
+    /// without pulses. The extrapolation removes a slow drift that was there
+    /// before the obstacle (PID's creeping offset).
     pub obstacle_x1_peak: Option<f64>,
     /// The deepest shell-rate dip there: min e6 over [t0, t0 + 3 s], rad/s.
     pub obstacle_e6_min: Option<f64>,
@@ -231,7 +234,8 @@ pub struct Accumulator {
     tv_tau: [f64; 2],
     /// t0 of the obstacle metrics, and x1(t0), the peak and the dip once seen.
     event: Option<f64>,
-    event_x1: Option<f64>,
+    /// (x1(t0), x2(t0)).
+    event_x1: Option<(f64, f64)>,
     event_peak: f64,
     event_dip: f64,
 }
@@ -299,9 +303,10 @@ impl Accumulator {
         self.max_xi_y = self.max_xi_y.max((r.estimate[1] - r.disturbance[1]).abs());
         if let Some(t0) = self.event {
             if t >= t0 && t <= t0 + OBSTACLE_WINDOW {
-                let base = *self.event_x1.get_or_insert(x1);
-                if (x1 - base).abs() > self.event_peak.abs() {
-                    self.event_peak = x1 - base;
+                let (x1_0, x2_0) = *self.event_x1.get_or_insert((x1, r.x[1]));
+                let deviation = x1 - (x1_0 + x2_0 * (t - t0));
+                if deviation.abs() > self.event_peak.abs() {
+                    self.event_peak = deviation;
                 }
                 self.event_dip = self.event_dip.min(e6);
             }
@@ -426,9 +431,10 @@ mod tests {
         );
     }
 
-    /// An obstacle at t0 = 1 s: x1 = 0.2 − 0.05·sin(2π(t − 1)) on [1, 1.5), so
-    /// x1 − x1(t0) peaks at −0.05 at t = 1.25; e6 dips to −0.3 there. An
-    /// earlier, larger excursion (before t0) and a later one (after t0 + 3 s) do not count.
+    /// An obstacle at t0 = 1 s on a drifting x1 = 0.2 + 0.01 t: the bump
+    /// −0.05·sin(2π(t − 1)) on [1, 1.5) peaks at −0.05 at t = 1.25 once the
+    /// drift (x2 = 0.01) is extrapolated out; e6 dips to −0.3 there. An earlier,
+    /// larger excursion (before t0) and a later one (after t0 + 3 s) do not count.
     #[test]
     fn obstacle_metrics_measure_only_the_window() {
         let mut acc = Accumulator::new(0.5, true).with_event(1.0);
@@ -440,7 +446,8 @@ mod tests {
             };
             let outside = if t < 0.5 || t > 4.5 { 1.0 } else { 0.0 };
             let mut x = [0.0; 8];
-            x[0] = 0.2 - 0.05 * bump + outside;
+            x[0] = 0.2 + 0.01 * t - 0.05 * bump + outside;
+            x[1] = 0.01;
             x[5] = 0.5 - 0.3 * bump - outside;
             acc.push(&Row {
                 t,
