@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Once;
 
+
 /// One run to plot.
 #[derive(Clone, Copy, Debug)]
 pub struct Series<'a> {

@@ -5,6 +5,7 @@
 #![deny(missing_docs)]
 
 pub mod actuator;
+pub mod control_rate;
 pub mod disturbance;
 pub mod integrator;
 pub mod metrics;
