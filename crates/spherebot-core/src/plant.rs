@@ -80,7 +80,18 @@ impl<F: Real> Plant<F> {
     /// ẋ of (6) and (12): `torque` = (τx, τy), `disturbance` = (Ξx, Ξy).
     #[inline]
     pub fn derivative(&self, x: &State<F>, torque: [F; 2], disturbance: [F; 2]) -> State<F> {
-        let t = CoupledTerms::at(&self.params, x);
+        self.derivative_from(&CoupledTerms::at(&self.params, x), x, torque, disturbance)
+    }
+
+    /// ẋ from terms already evaluated at `x` (by [`CoupledTerms::at`] with these parameters).
+    #[inline]
+    pub fn derivative_from(
+        &self,
+        t: &CoupledTerms<F>,
+        x: &State<F>,
+        torque: [F; 2],
+        disturbance: [F; 2],
+    ) -> State<F> {
         let (x2d, x4d) = t.balance_terms.accelerations(torque[0], disturbance[0]);
         let (x6d, x8d) = t.velocity_terms.accelerations(torque[1], disturbance[1]);
         [x[1], x2d, x[3], x4d, x[5], x6d, x[7], x8d]

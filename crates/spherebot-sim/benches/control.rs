@@ -6,6 +6,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use spherebot_core::controller::{Controller, ControllerConfig, Measurement};
 use spherebot_core::{GainSet, Nnsmc, Pid, Plant, Preset, Real, RobotParams, Uesmc};
 use spherebot_sim::integrator::rk4_step;
+use spherebot_sim::output::write_trajectory_csv;
 use spherebot_sim::run::{simulate_as, simulate_observed};
 use spherebot_sim::scenario::{ControllerKind, Scenario};
 use std::hint::black_box;

@@ -25,6 +25,8 @@ impl Default for ActuatorModel {
 #[derive(Clone, Copy, Debug)]
 pub struct Actuator {
     model: ActuatorModel,
+    /// No limits at all: the command passes through (the fast path of the paper's runs).
+    ideal: bool,
     applied: [f64; 2],
 }
 
@@ -33,6 +35,7 @@ impl Actuator {
     pub fn new(model: ActuatorModel) -> Self {
         Self {
             model,
+            ideal: model == ActuatorModel::default(),
             applied: [0.0; 2],
         }
     }
@@ -41,6 +44,9 @@ impl Actuator {
     /// seconds (at most rate·h), clamps it to the limit, and returns it; the
     /// plant holds it over the step.
     pub fn apply(&mut self, command: [f64; 2], h: f64) -> [f64; 2] {
+        if self.ideal {
+            return command;
+        }
         for i in 0..2 {
             let max_step = self.model.rate_limit[i] * h;
             let delta = (command[i] - self.applied[i]).clamp(-max_step, max_step);

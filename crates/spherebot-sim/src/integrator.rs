@@ -12,6 +12,20 @@ pub fn rk4_step<const N: usize>(
     h: f64,
     mut f: impl FnMut(f64, &[f64; N]) -> [f64; N],
 ) -> [f64; N] {
+    let k1 = f(t, x);
+    rk4_step_from(t, x, h, k1, f)
+}
+
+/// [`rk4_step`] with the first stage k1 = f(t, x) already evaluated (a caller
+/// that needed the model at (t, x) anyway does not evaluate it twice).
+#[inline]
+pub fn rk4_step_from<const N: usize>(
+    t: f64,
+    x: &[f64; N],
+    h: f64,
+    k1: [f64; N],
+    mut f: impl FnMut(f64, &[f64; N]) -> [f64; N],
+) -> [f64; N] {
     let stage = |x: &[f64; N], k: &[f64; N], s: f64| -> [f64; N] {
         let mut y = *x;
         for i in 0..N {
@@ -19,7 +33,6 @@ pub fn rk4_step<const N: usize>(
         }
         y
     };
-    let k1 = f(t, x);
     let k2 = f(t + 0.5 * h, &stage(x, &k1, 0.5 * h));
     let k3 = f(t + 0.5 * h, &stage(x, &k2, 0.5 * h));
     let k4 = f(t + h, &stage(x, &k3, h));

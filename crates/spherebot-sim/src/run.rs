@@ -3,7 +3,7 @@
 
 use crate::actuator::Actuator;
 use crate::disturbance;
-use crate::integrator::rk4_step;
+use crate::integrator::rk4_step_from;
 use crate::scenario::{ControllerKind, Scenario};
 use crate::sensor::Sensor;
 use spherebot_core::controller::{Controller, ControllerConfig, Faults, Measurement, Output};
@@ -177,7 +177,12 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
     for k in 0..=total_steps {
         let t = k as f64 * s.step;
         let disturbance = xi(t);
-        let true_reference = true_reference(&plant, &x, disturbance);
+        // The model at (t, x) serves the true references of (16) and the first RK4 stage.
+        let terms = CoupledTerms::at(&plant.params, &x);
+        let true_reference = [
+            terms.balance.equilibrium_angle(disturbance[0]).0,
+            terms.velocity.equilibrium_angle(disturbance[1]).0,
+        ];
         if k.is_multiple_of(steps_per_control) {
             let m = Measurement {
                 t: F::of(t),
@@ -214,7 +219,15 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
         if k == total_steps {
             break;
         }
-        x = rk4_step(t, &x, s.step, |t, x| plant.derivative(x, torque, xi(t)));
+        let k1 = plant.derivative_from(&terms, &x, torque, disturbance);
+        // Stages 2 and 3 share t + h/2: evaluate the disturbance there once.
+        let mut cached = (f64::NAN, disturbance);
+        x = rk4_step_from(t, &x, s.step, k1, |t, x| {
+            if t != cached.0 {
+                cached = (t, xi(t));
+            }
+            plant.derivative(x, torque, cached.1)
+        });
         if let Some(reason) = bad_state(&x) {
             log.diverged = Some(Divergence {
                 t: t + s.step,
@@ -224,15 +237,6 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
         }
     }
     log
-}
-
-/// (x3, x7) of (16) with the true Ξ at the current l1, l2 (clamped to ±π/2).
-fn true_reference(plant: &Plant<f64>, x: &State<f64>, disturbance: [f64; 2]) -> [f64; 2] {
-    let terms = CoupledTerms::at(&plant.params, x);
-    [
-        terms.balance.equilibrium_angle(disturbance[0]).0,
-        terms.velocity.equilibrium_angle(disturbance[1]).0,
-    ]
 }
 
 /// `Some(reason)` when the state is non-finite or a pendulum angle has left

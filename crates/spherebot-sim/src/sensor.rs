@@ -84,6 +84,8 @@ fn quantise(v: f64, step: f64) -> f64 {
 #[derive(Clone, Debug)]
 pub struct Sensor {
     model: SensorModel,
+    /// The true state, undelayed (the fast path of the paper's runs).
+    perfect: bool,
     rng: Rng,
     last: Option<State<f64>>,
     line: VecDeque<State<f64>>,
@@ -93,6 +95,7 @@ impl Sensor {
     /// A sensor following `model`.
     pub fn new(model: SensorModel) -> Self {
         Self {
+            perfect: model.is_perfect(),
             rng: Rng::new(model.seed),
             line: VecDeque::with_capacity(model.delay + 1),
             last: None,
@@ -102,6 +105,9 @@ impl Sensor {
 
     /// The measurement the controller gets at this sample of the true state `x`.
     pub fn measure(&mut self, x: &State<f64>) -> State<f64> {
+        if self.perfect {
+            return *x;
+        }
         let m = &self.model;
         let mut y = *x;
         for (i, v) in y.iter_mut().enumerate() {
