@@ -9,6 +9,7 @@ use clap::error::ErrorKind;
 use clap::{Args, Parser, Subcommand};
 use spherebot_core::Preset;
 use spherebot_plot::{write_figures, write_section5_figures, Series};
+use spherebot_sim::control_rate::{lowest_control_rate, Bounds};
 use spherebot_sim::metrics::simulate_with_metrics;
 use spherebot_sim::output::{write_json_file, write_text_file, write_trajectory_file};
 use spherebot_sim::reproduce::{reproduce, Run, CONTROLLERS};
@@ -55,6 +56,87 @@ enum Command {
     /// summary. Exit code 0, or 1 on any error (one line on stderr); a run
     /// that diverges is reported in its metrics, not as an error.
     Reproduce(ReproduceArgs),
+    /// Monte-Carlo sweep: many runs of a scenario with keys drawn from its [sweep] table.
+    ///
+    /// The scenario file has a [sweep] table of distributions over dotted
+    /// scenario keys, quoted so that they stay flat, e.g.
+    /// "robot.shell_mass" = { uniform = [2.4, 3.6] },
+    /// "initial.x1" = { normal = [0.1, 0.02] } (mean, std),
+    /// "reference.velocity" = { choice = [0.3, 0.5, 0.7] },
+    /// "sensor.seed" = { integer = [0, 1000000] } (both ends included); see
+    /// scenarios/sweep-example.toml. Run i draws from a generator seeded by
+    /// (--seed, i), so it is reproducible whatever the threads. The runs go on
+    /// all cores, with a progress bar on a terminal (plain lines every 10 %
+    /// otherwise), and write into DIR: runs.csv (one row per run: run, seed,
+    /// each swept key, success, reason, every metric), summary.json
+    /// (success rate; p5, p50, p95, mean, min, max, count of every metric
+    /// and swept key) and figures/ (histograms of key metrics, each swept key
+    /// against iae_x1; PNG and SVG). A run that diverges, faults or panics is
+    /// a failed row, not an error. Ctrl-C skips the runs not yet started and
+    /// writes what finished ("interrupted": true in summary.json), exit code
+    /// 130; a second Ctrl-C quits at once. Exit code 0 when every run was
+    /// done (whatever their success), 1 on any error (one line on stderr,
+    /// before any run for a bad [sweep] table).
+    Sweep(SweepArgs),
+    /// Finds the lowest control rate at which a controller still meets the bounds.
+    ///
+    /// Bisects the control period over whole multiples of the scenario's step
+    /// (up to --max-period) for the longest one whose run keeps
+    /// |x1(end)| ≤ 5e-3 rad and |x6 − θ̇d| ≤ 0.5 rad/s for t ≥ 6 s without
+    /// diverging (the controller issue's bounds), and prints every period
+    /// tried. Assumes a controller that works at a period works at every
+    /// shorter one. Exit code 0 (also when no period passes), 1 on any error.
+    MinRate(MinRateArgs),
+}
+
+#[derive(Args, Debug)]
+struct MinRateArgs {
+    /// The scenario file (TOML).
+    #[arg(long, value_name = "FILE")]
+    scenario: PathBuf,
+
+    /// Controller, replacing the scenario's [controller] kind.
+    #[arg(long, value_name = "KIND", value_parser = controller_kind())]
+    controller: Option<ControllerKind>,
+
+    /// Gain preset, replacing the scenario's [controller] gains.
+    #[arg(long, value_name = "PRESET", value_parser = gain_preset())]
+    gains: Option<Preset>,
+
+    /// The longest control period tried, s (10 Hz by default).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.1)]
+    max_period: f64,
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    /// The scenario file with a [sweep] table (required), e.g. scenarios/sweep-example.toml.
+    #[arg(long, value_name = "FILE")]
+    scenario: PathBuf,
+
+    /// How many runs (required, at least 1).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    runs: u64,
+
+    /// Seed of the sampling; run i draws from a generator seeded by (S, i).
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    seed: u64,
+
+    /// Output directory, created if missing [default: out/sweep-<scenario name>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Controller of every run, replacing the scenario's [controller] kind [default: the scenario's].
+    ///
+    /// none, uesmc, nnsmc, pid; cannot be combined with a swept controller.kind.
+    #[arg(long, value_name = "KIND", value_parser = controller_kind())]
+    controller: Option<ControllerKind>,
+
+    /// Gain preset of every run, replacing the scenario's [controller] gains [default: the scenario's].
+    ///
+    /// paper or corrected; cannot be combined with a swept controller.gains.
+    #[arg(long, value_name = "PRESET", value_parser = gain_preset())]
+    gains: Option<Preset>,
 }
 
 #[derive(Args, Debug)]
@@ -166,6 +248,8 @@ fn run() -> Result<(), Failure> {
     match cli.command {
         Command::Simulate(args) => simulate_command(&args),
         Command::Reproduce(args) => reproduce_command(&args),
+        Command::Sweep(args) => sweep_command(&args),
+        Command::MinRate(args) => min_rate_command(&args),
     }
 }
 
@@ -178,7 +262,7 @@ fn clap_failure(e: &clap::Error) -> Result<(), Failure> {
         }
         ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand => {
             Err(Failure::Error(
-                "no command given (commands: simulate, reproduce; see 'spherebot --help')".into(),
+                "no command given (commands: simulate, reproduce, sweep, min-rate; see 'spherebot --help')".into(),
             ))
         }
         _ => {
@@ -349,6 +433,205 @@ fn comparison(
         draw(&fig_dir, &format!("{} gains", preset.name()), &series).map_err(Failure::Error)?;
     }
     Ok((markdown, runs))
+}
+
+fn sweep_command(args: &SweepArgs) -> Result<(), Failure> {
+    use spherebot_sim::sweep::{in_sweep_run, run_sweep, Sweep};
+    use std::io::IsTerminal;
+    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+    use std::sync::Mutex;
+    use std::time::Instant;
+
+    static STOP: AtomicBool = AtomicBool::new(false);
+    static PRESSES: AtomicU32 = AtomicU32::new(0);
+
+    let mut sweep = Sweep::from_file(&args.scenario).map_err(Failure::Error)?;
+    let file = args.scenario.display().to_string();
+    if let Some(kind) = args.controller {
+        sweep = sweep
+            .with_fixed("controller.kind", kind.name())
+            .map_err(|e| Failure::Error(format!("--controller with {file}: {e}")))?;
+    }
+    if let Some(preset) = args.gains {
+        sweep = sweep
+            .with_fixed("controller.gains", preset.name())
+            .map_err(|e| Failure::Error(format!("--gains with {file}: {e}")))?;
+    }
+    let name = sweep.central().name.clone();
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("sweep-{name}")));
+    let fig_dir = dir.join("figures");
+    std::fs::create_dir_all(&fig_dir).map_err(|e| {
+        Failure::Error(format!(
+            "cannot create directory {}: {e}",
+            fig_dir.display()
+        ))
+    })?;
+
+    // Ctrl-C: the first stops new runs, the second quits at once.
+    let handler = ctrlc::set_handler(|| {
+        if PRESSES.fetch_add(1, Ordering::SeqCst) == 0 {
+            STOP.store(true, Ordering::SeqCst);
+            report("sweep: Ctrl-C: finishing the runs in progress, then writing what finished (Ctrl-C again quits without writing)");
+        } else {
+            report("sweep: Ctrl-C again: quitting without writing");
+            std::process::exit(130);
+        }
+    });
+    if let Err(e) = handler {
+        report(&one_line(&format!(
+            "sweep: warning: Ctrl-C will not keep the finished runs: {e}"
+        )));
+    }
+    // A panic inside a run is caught and becomes a failed row: say nothing.
+    let previous_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !in_sweep_run() {
+            previous_hook(info);
+        }
+    }));
+
+    let total = args.runs;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let tty = std::io::stderr().is_terminal();
+    let seconds = |s: f64| {
+        if s < 10.0 {
+            format!("{s:.1} s")
+        } else {
+            format!("{s:.0} s")
+        }
+    };
+    let bar = if tty {
+        let bar = indicatif::ProgressBar::new(total);
+        let style = indicatif::ProgressStyle::with_template(
+            "sweep {msg} [{elapsed_precise}] [{wide_bar}] {pos}/{len} runs, ETA {eta}",
+        )
+        .map(|s| s.progress_chars("=> "))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+        bar.set_style(style);
+        bar.set_message(name.clone());
+        bar
+    } else {
+        report(&format!(
+            "sweep: {total} runs of {name} on {threads} threads, seed {}",
+            args.seed
+        ));
+        indicatif::ProgressBar::hidden()
+    };
+    let started = Instant::now();
+    let last_tenth = Mutex::new(0u64);
+    let progress = |done: u64| {
+        if tty {
+            bar.inc(1);
+            return;
+        }
+        let tenth = done * 10 / total;
+        let mut last = last_tenth.lock().unwrap_or_else(|e| e.into_inner());
+        if tenth > *last {
+            *last = tenth;
+            let elapsed = started.elapsed().as_secs_f64();
+            let eta = elapsed * (total - done) as f64 / done as f64;
+            report(&format!(
+                "sweep: {done}/{total} runs, {} elapsed, ETA {}",
+                seconds(elapsed),
+                seconds(eta)
+            ));
+        }
+    };
+    let result = run_sweep(&sweep, total, args.seed, &STOP, &progress);
+    let elapsed = started.elapsed().as_secs_f64();
+    if result.interrupted() {
+        bar.abandon();
+    } else {
+        bar.finish_and_clear();
+    }
+
+    result
+        .write_runs_file(&dir.join("runs.csv"))
+        .map_err(Failure::Error)?;
+    let summary = result.summary_json();
+    write_json_file(&summary, &dir.join("summary.json")).map_err(Failure::Error)?;
+    spherebot_plot::sweep::write_sweep_figures(&fig_dir, &result).map_err(Failure::Error)?;
+
+    let mut text = format!(
+        "sweep {name}: {} of {} runs, {} succeeded ({:.1} %), {} on {threads} threads\n",
+        result.completed(),
+        result.requested,
+        result.succeeded(),
+        100.0 * result.success_rate().unwrap_or(0.0),
+        seconds(elapsed)
+    );
+    for metric in ["iae_x1", "max_abs_e6_after_6s", "x1_final"] {
+        let s = &summary["metrics"][metric];
+        let cell = |k: &str| s[k].as_f64().map_or("-".into(), |v| format!("{v:.4e}"));
+        text += &format!(
+            "  {metric}: p5 {}, p50 {}, p95 {} ({} runs)\n",
+            cell("p5"),
+            cell("p50"),
+            cell("p95"),
+            s["count"]
+        );
+    }
+    text += &format!(
+        "written to {} (runs.csv, summary.json, figures/)",
+        dir.display()
+    );
+    let _ = writeln!(std::io::stdout(), "{text}");
+    if result.interrupted() {
+        report(&format!(
+            "sweep: interrupted: runs.csv and summary.json hold only the {} of {} runs that finished",
+            result.completed(),
+            result.requested
+        ));
+        let _ = std::io::stdout().flush();
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+fn min_rate_command(args: &MinRateArgs) -> Result<(), Failure> {
+    let mut scenario =
+        Scenario::from_file(&args.scenario).map_err(|e| Failure::Error(e.to_string()))?;
+    if let Some(kind) = args.controller {
+        scenario.controller.kind = kind;
+    }
+    if let Some(preset) = args.gains {
+        scenario.controller.gains = preset;
+    }
+    if !(args.max_period.is_finite() && args.max_period >= scenario.step) {
+        return Err(Failure::Error(format!(
+            "--max-period: must be finite and at least the step {} s (got {})",
+            scenario.step, args.max_period
+        )));
+    }
+    let search = lowest_control_rate(&scenario, Bounds::default(), args.max_period);
+    let mut out = String::new();
+    for t in &search.trials {
+        out += &format!(
+            "T = {:.4e} s ({:8.2} Hz): {}\n",
+            t.period,
+            1.0 / t.period,
+            t.violation.as_deref().unwrap_or("meets the bounds")
+        );
+    }
+    out += &match search.lowest_rate() {
+        Some(hz) => format!(
+            "{} ({} gains): lowest control rate meeting the bounds: {hz:.2} Hz (T = {:.4e} s)\n",
+            scenario.controller.kind.name(),
+            scenario.controller.gains.name(),
+            1.0 / hz
+        ),
+        None => format!(
+            "{} ({} gains): fails the bounds even at T = step = {} s\n",
+            scenario.controller.kind.name(),
+            scenario.controller.gains.name(),
+            scenario.step
+        ),
+    };
+    let _ = write!(std::io::stdout(), "{out}");
+    Ok(())
 }
 
 /// Writes one line to stderr (a closed stderr is ignored, never a panic).

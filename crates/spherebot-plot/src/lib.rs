@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Once;
 
+pub mod sweep;
 
 /// One run to plot.
 #[derive(Clone, Copy, Debug)]

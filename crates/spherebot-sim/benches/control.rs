@@ -100,6 +100,15 @@ fn whole_run(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // What `spherebot simulate` does: rows kept and written as CSV (to a sink,
+    // so the disk is not measured).
+    g.bench_function("rows_every_10ms_and_csv", |b| {
+        b.iter(|| {
+            let log = simulate_as::<f64>(&s);
+            write_trajectory_csv(&log.rows, std::io::sink()).unwrap();
+            black_box(log.rows.len())
+        })
+    });
     g.finish();
 }
 

@@ -47,11 +47,12 @@ impl Actuator {
         if self.ideal {
             return command;
         }
-        for i in 0..2 {
-            let max_step = self.model.rate_limit[i] * h;
-            let delta = (command[i] - self.applied[i]).clamp(-max_step, max_step);
-            let limit = self.model.torque_limit[i];
-            self.applied[i] = (self.applied[i] + delta).clamp(-limit, limit);
+        let m = &self.model;
+        for (i, applied) in self.applied.iter_mut().enumerate() {
+            let max_step = m.rate_limit[i] * h;
+            let delta = (command[i] - *applied).clamp(-max_step, max_step);
+            let limit = m.torque_limit[i];
+            *applied = (*applied + delta).clamp(-limit, limit);
         }
         self.applied
     }

@@ -31,14 +31,15 @@ impl Bounds {
         if let DivergedField::Yes { t, reason } = &m.diverged {
             return Some(format!("diverged at t = {t:.3} s: {reason}"));
         }
-        if !(m.x1_final.abs() <= self.x1_final) {
+        // A NaN metric fails the bound too.
+        if m.x1_final.is_nan() || m.x1_final.abs() > self.x1_final {
             return Some(format!(
                 "|x1_final| = {:.3e} > {:.1e} rad",
                 m.x1_final.abs(),
                 self.x1_final
             ));
         }
-        if !(m.max_abs_e6_after_6s <= self.e6_after_6s) {
+        if m.max_abs_e6_after_6s.is_nan() || m.max_abs_e6_after_6s > self.e6_after_6s {
             return Some(format!(
                 "max |e6| after 6 s = {:.3e} > {} rad/s",
                 m.max_abs_e6_after_6s, self.e6_after_6s

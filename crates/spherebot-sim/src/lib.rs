@@ -16,3 +16,4 @@ pub mod run;
 pub mod scenario;
 pub mod sensor;
 pub mod summary;
+pub mod sweep;

@@ -444,7 +444,7 @@ mod tests {
             } else {
                 0.0
             };
-            let outside = if t < 0.5 || t > 4.5 { 1.0 } else { 0.0 };
+            let outside = if (0.5..=4.5).contains(&t) { 0.0 } else { 1.0 };
             let mut x = [0.0; 8];
             x[0] = 0.2 + 0.01 * t - 0.05 * bump + outside;
             x[1] = 0.01;

@@ -6,7 +6,7 @@
 //! drawn from a seeded generator so that a run is reproducible. All off by
 //! default (the paper's perfect measurement).
 
-use crate::rng::Rng;
+use crate::rng::Xoshiro256;
 use spherebot_core::State;
 use std::collections::VecDeque;
 
@@ -86,7 +86,7 @@ pub struct Sensor {
     model: SensorModel,
     /// The true state, undelayed (the fast path of the paper's runs).
     perfect: bool,
-    rng: Rng,
+    rng: Xoshiro256,
     last: Option<State<f64>>,
     line: VecDeque<State<f64>>,
 }
@@ -96,7 +96,7 @@ impl Sensor {
     pub fn new(model: SensorModel) -> Self {
         Self {
             perfect: model.is_perfect(),
-            rng: Rng::new(model.seed),
+            rng: Xoshiro256::new(model.seed),
             line: VecDeque::with_capacity(model.delay + 1),
             last: None,
             model,
@@ -117,13 +117,13 @@ impl Sensor {
                 (m.rate_noise, m.rate_bias, m.rate_resolution)
             };
             let n = if noise > 0.0 {
-                noise * self.rng.normal()
+                noise * self.rng.next_normal()
             } else {
                 0.0
             };
             *v = quantise(*v + bias + n, step);
         }
-        if m.dropout_probability > 0.0 && self.rng.uniform() < m.dropout_probability {
+        if m.dropout_probability > 0.0 && self.rng.next_f64() < m.dropout_probability {
             y = match m.dropout {
                 Dropout::Hold => self.last.unwrap_or(y),
                 Dropout::Nan => [f64::NAN; 8],

@@ -1,0 +1,73 @@
+//! Prints, for UESMC, NNSMC and PID in that order (the firmware's order),
+//! one line per recorded sample:
+//!
+//! ```text
+//! <controller> <k> <τx f32 bits> <τy f32 bits> <τx f64> <τy f64>
+//! ```
+//!
+//! the host f32 torques as hexadecimal bit patterns (exact) and the f64
+//! torques in decimal, both from the default pure-Rust math of the core.
+//! The simavr harness compares the firmware's torques against them.
+
+use spherebot_core::controller::{Controller, ControllerConfig, Measurement};
+use spherebot_core::{GainSet, Nnsmc, Pid, Preset, Real, Uesmc};
+use std::fmt::Write as _;
+
+include!("../../avr-bench/src/recorded.rs");
+
+fn measurement<F: Real>(s: &[f32; 11]) -> Measurement<F> {
+    let v = |i: usize| F::of(f64::from(s[i]));
+    Measurement {
+        t: v(0),
+        x: core::array::from_fn(|i| v(1 + i)),
+        true_disturbance: [v(9), v(10)],
+    }
+}
+
+fn replay<F: Real>(mut ctrl: impl Controller<F>) -> Vec<[F; 2]> {
+    RECORDED
+        .iter()
+        .map(|s| ctrl.update(&measurement::<F>(s)).torque)
+        .collect()
+}
+
+/// A controller's name and its f32 and f64 torques per sample.
+type Run = (&'static str, Vec<[f32; 2]>, Vec<[f64; 2]>);
+
+fn main() {
+    let c32 = ControllerConfig::section4(GainSet::preset(Preset::Paper), RECORDED_PERIOD);
+    let c64 =
+        ControllerConfig::section4(GainSet::preset(Preset::Paper), f64::from(RECORDED_PERIOD));
+    let runs: [Run; 3] = [
+        (
+            "UESMC",
+            replay(Uesmc::new(c32).expect("valid")),
+            replay(Uesmc::new(c64).expect("valid")),
+        ),
+        (
+            "NNSMC",
+            replay(Nnsmc::new(c32).expect("valid")),
+            replay(Nnsmc::new(c64).expect("valid")),
+        ),
+        (
+            "PID",
+            replay(Pid::new(c32).expect("valid")),
+            replay(Pid::new(c64).expect("valid")),
+        ),
+    ];
+    let mut text = String::new();
+    for (name, single, double) in &runs {
+        for (k, (a, b)) in single.iter().zip(double).enumerate() {
+            writeln!(
+                text,
+                "{name} {k} {:08x} {:08x} {:.9e} {:.9e}",
+                a[0].to_bits(),
+                a[1].to_bits(),
+                b[0],
+                b[1]
+            )
+            .unwrap();
+        }
+    }
+    print!("{text}");
+}
