@@ -54,10 +54,10 @@ pub struct UncertaintyEstimator<F> {
     forgetting_factor: F,
     /// (1 − e^(−nT))/n: the input weight of (24) over one sample.
     forgetting_weight: F,
-    /// Filtered (X_k − X_{k−1})/T: (X − X_f)/ℓ of (23).
-    rate_f: [F; 2],
-    /// ω_f of (22).
-    drift_f: [F; 2],
+    /// The regression target of (24), (X − X_f)/ℓ − ω_f: the filtered
+    /// (X_k − X_{k−1})/T − ω̄. One filter serves both terms of (22), since
+    /// the filter is linear with the same pole and zero start for both.
+    target_f: [F; 2],
     /// ϑ_f of (22).
     gain_f: [F; 2],
     /// P of (24).
@@ -87,8 +87,7 @@ impl<F: Real> UncertaintyEstimator<F> {
             filter_pole: (-period / gains.filter_time).exponential(),
             forgetting_factor: (-nt).exponential(),
             forgetting_weight: period * phi1(-nt),
-            rate_f: [F::zero(); 2],
-            drift_f: [F::zero(); 2],
+            target_f: [F::zero(); 2],
             gain_f: [F::zero(); 2],
             p: F::zero(),
             q: F::zero(),
@@ -134,23 +133,18 @@ impl<F: Real> UncertaintyEstimator<F> {
         let half = F::of(0.5);
         let drift_now = terms.drift(held_torque);
         let gain_now = terms.disturbance_gain();
-        let a = self.filter_pole;
-        let b = F::one() - a;
+        // z⁺ = αz + (1 − α)u, written z + (1 − α)(u − z): one multiply.
+        let b = F::one() - self.filter_pole;
         for i in 0..2 {
             let rate = (rates[i] - prev.rates[i]) * self.inv_period;
             let drift = half * (prev.drift[i] + drift_now[i]);
             let gain = half * (prev.gain[i] + gain_now[i]);
-            self.rate_f[i] = a * self.rate_f[i] + b * rate;
-            self.drift_f[i] = a * self.drift_f[i] + b * drift;
-            self.gain_f[i] = a * self.gain_f[i] + b * gain;
+            self.target_f[i] = self.target_f[i] + b * (rate - drift - self.target_f[i]);
+            self.gain_f[i] = self.gain_f[i] + b * (gain - self.gain_f[i]);
         }
-        let target = [
-            self.rate_f[0] - self.drift_f[0],
-            self.rate_f[1] - self.drift_f[1],
-        ];
         let (e, w) = (self.forgetting_factor, self.forgetting_weight);
         self.p = e * self.p + w * dot(self.gain_f, self.gain_f);
-        self.q = e * self.q + w * dot(self.gain_f, target);
+        self.q = e * self.q + w * dot(self.gain_f, self.target_f);
     }
 
     /// Step 2 of a sample, once the torque `torque` to hold is known: record

@@ -76,17 +76,54 @@ impl<F: Real> ExplicitTerms<F> {
     }
 }
 
+/// The parameter products that do not depend on the state, computed once so
+/// that a model evaluation costs three multiplies per subsystem for a, b, c, d
+/// (this matters on an 8-bit microcontroller, where a float multiply is ~140
+/// cycles and a divide ~470).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MassProperties<F> {
+    /// a = (5Ms + 3mp)R²/3 of (5)/(11).
+    pub a: F,
+    /// mp.
+    pub mp: F,
+    /// mp·R.
+    pub mp_r: F,
+    /// mp·g.
+    pub mp_g: F,
+    /// l, the true pendulum length projected by (14).
+    pub length: F,
+}
+
+impl<F: Real> MassProperties<F> {
+    /// The products of `params`.
+    pub fn of(params: &RobotParams<F>) -> Self {
+        let mp = params.pendulum_mass;
+        Self {
+            a: params.rolling_inertia(),
+            mp,
+            mp_r: mp * params.shell_radius,
+            mp_g: mp * params.gravity,
+            length: params.pendulum_length,
+        }
+    }
+
+    /// The subsystem coefficients for pendulum length L.
+    #[inline]
+    pub fn subsystem(&self, length: F) -> Subsystem<F> {
+        Subsystem {
+            a: self.a,
+            b: self.mp_r * length,
+            c: self.mp * length * length,
+            d: self.mp_g * length,
+        }
+    }
+}
+
 impl<F: Real> Subsystem<F> {
     /// The coefficients for pendulum length `length` (L = l2 for Σ_X, l1 for Σ_Y).
     #[inline]
     pub fn new(params: &RobotParams<F>, length: F) -> Self {
-        let mp = params.pendulum_mass;
-        Self {
-            a: params.rolling_inertia(),
-            b: mp * params.shell_radius * length,
-            c: mp * length * length,
-            d: mp * params.gravity * length,
-        }
+        MassProperties::of(params).subsystem(length)
     }
 
     /// The mass matrix M(q) = [[a, b cos q], [b cos q, c]] of (5)/(11).

@@ -14,6 +14,7 @@
 
 use crate::controller::{guarded_update, Controller, ControllerConfig, Law, Measurement, Output};
 use crate::params::ParamError;
+use crate::model::MassProperties;
 use crate::plant::CoupledTerms;
 use crate::real::Real;
 use crate::surface::{sliding_law, ChannelErrors};
@@ -65,6 +66,8 @@ pub struct Nnsmc<F> {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct NnsmcLaw<F> {
+    /// Parameter products of the controller's model, computed once.
+    mass: MassProperties<F>,
     /// Weights per channel: [shell row (V̂h / Ŵh), pendulum row (V̂g / Ŵg)].
     weights: [[[F; NODES]; 2]; 2],
 }
@@ -85,6 +88,7 @@ impl<F: Real> Nnsmc<F> {
         Self {
             config,
             law: NnsmcLaw {
+                mass: MassProperties::of(&config.params),
                 weights: [[[F::zero(); NODES]; 2]; 2],
             },
             held: Output::default(),
@@ -94,7 +98,7 @@ impl<F: Real> Nnsmc<F> {
 
 impl<F: Real> Law<F> for NnsmcLaw<F> {
     fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
-        let terms = CoupledTerms::at(&c.params, &m.x);
+        let terms = CoupledTerms::with(&self.mass, &m.x);
         let mut out = Output::default();
         for ch in 0..2 {
             let (sub, t) = terms.channel(ch);

@@ -121,7 +121,7 @@ impl<F: Real> RobotParams<F> {
         (F::of(5.0) * self.shell_mass + F::of(3.0) * self.pendulum_mass)
             * self.shell_radius
             * self.shell_radius
-            / F::of(3.0)
+            * F::of(1.0 / 3.0)
     }
 
     /// Converts to another float type (e.g. f64 → f32 for an embedded twin).

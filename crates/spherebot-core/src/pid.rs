@@ -16,7 +16,8 @@
 
 use crate::controller::{guarded_update, Controller, ControllerConfig, Law, Measurement, Output};
 use crate::params::ParamError;
-use crate::plant::CoupledTerms;
+use crate::model::MassProperties;
+use crate::projection::projected_lengths;
 use crate::real::Real;
 use crate::surface::ChannelErrors;
 
@@ -30,6 +31,8 @@ pub struct Pid<F> {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct PidLaw<F> {
+    /// Parameter products of the controller's model, computed once.
+    mass: MassProperties<F>,
     /// ∫(e_shell + e_pend) dt per channel.
     integral: [F; 2],
 }
@@ -45,6 +48,7 @@ impl<F: Real> Pid<F> {
         Self {
             config,
             law: PidLaw {
+                mass: MassProperties::of(&config.params),
                 integral: [F::zero(); 2],
             },
             held: Output::default(),
@@ -55,10 +59,11 @@ impl<F: Real> Pid<F> {
 impl<F: Real> Law<F> for PidLaw<F> {
     fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
         let g = c.gains.pid;
-        let terms = CoupledTerms::at(&c.params, &m.x);
+        // PID needs only d = mp g L of each subsystem, for its reference.
+        let l = projected_lengths(self.mass.length, m.x[2], m.x[6]);
         let mut out = Output::default();
         for ch in 0..2 {
-            let (sub, _) = terms.channel(ch);
+            let sub = self.mass.subsystem([l.balance, l.velocity][ch]);
             let xi = m.true_disturbance[ch];
             let (reference, clamped) = sub.equilibrium_angle(xi);
             let e = ChannelErrors::of(&m.x, 4 * ch, m.t, c.channel_velocity(ch), reference);

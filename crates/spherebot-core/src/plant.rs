@@ -6,7 +6,7 @@
 //! at every call (ERRATA: a quasi-static projection; each planar subsystem
 //! with frozen L conserves energy, the coupled one need not).
 
-use crate::model::{ExplicitTerms, Subsystem};
+use crate::model::{ExplicitTerms, MassProperties, Subsystem};
 use crate::params::RobotParams;
 use crate::projection::{projected_lengths_sc, ProjectedLengths};
 use crate::real::Real;
@@ -35,14 +35,20 @@ pub struct CoupledTerms<F> {
 
 impl<F: Real> CoupledTerms<F> {
     /// Evaluates (14), (7) and (13) at state `x` with the parameters `params`.
-    /// Costs two `sin_cos` and one `sqrt`.
     #[inline]
     pub fn at(params: &RobotParams<F>, x: &State<F>) -> Self {
+        Self::with(&MassProperties::of(params), x)
+    }
+
+    /// [`CoupledTerms::at`] from precomputed parameter products. Costs two
+    /// `sincos`, one `sqrt` and three divides.
+    #[inline]
+    pub fn with(mass: &MassProperties<F>, x: &State<F>) -> Self {
         let (sz, cz) = x[2].sincos();
         let (sg, cg) = x[6].sincos();
-        let lengths = projected_lengths_sc(params.pendulum_length, sz, cz, sg, cg);
-        let balance = Subsystem::new(params, lengths.balance);
-        let velocity = Subsystem::new(params, lengths.velocity);
+        let lengths = projected_lengths_sc(mass.length, sz, cz, sg, cg);
+        let balance = mass.subsystem(lengths.balance);
+        let velocity = mass.subsystem(lengths.velocity);
         Self {
             lengths,
             balance,
@@ -68,19 +74,29 @@ impl<F: Real> CoupledTerms<F> {
 pub struct Plant<F> {
     /// The physical parameters.
     pub params: RobotParams<F>,
+    mass: MassProperties<F>,
 }
 
 impl<F: Real> Plant<F> {
     /// A plant with the given parameters (validate them first with
     /// [`RobotParams::validate`]).
     pub fn new(params: RobotParams<F>) -> Self {
-        Self { params }
+        Self {
+            params,
+            mass: MassProperties::of(&params),
+        }
+    }
+
+    /// The model at `x`, for [`Plant::derivative_from`].
+    #[inline]
+    pub fn terms(&self, x: &State<F>) -> CoupledTerms<F> {
+        CoupledTerms::with(&self.mass, x)
     }
 
     /// ẋ of (6) and (12): `torque` = (τx, τy), `disturbance` = (Ξx, Ξy).
     #[inline]
     pub fn derivative(&self, x: &State<F>, torque: [F; 2], disturbance: [F; 2]) -> State<F> {
-        self.derivative_from(&CoupledTerms::at(&self.params, x), x, torque, disturbance)
+        self.derivative_from(&self.terms(x), x, torque, disturbance)
     }
 
     /// ẋ from terms already evaluated at `x` (by [`CoupledTerms::at`] with these parameters).
@@ -104,7 +120,7 @@ impl<F: Real> Plant<F> {
     /// it changes even with τ = Ξ = 0. Each planar subsystem with frozen L
     /// conserves its own [`Subsystem::energy`] exactly.
     pub fn energy(&self, x: &State<F>) -> F {
-        let t = CoupledTerms::at(&self.params, x);
+        let t = self.terms(x);
         t.balance.energy(x[1], x[2], x[3]) + t.velocity.energy(x[5], x[6], x[7])
     }
 }

@@ -5,6 +5,7 @@
 use crate::controller::{guarded_update, Controller, ControllerConfig, Law, Measurement, Output};
 use crate::estimator::UncertaintyEstimator;
 use crate::params::ParamError;
+use crate::model::MassProperties;
 use crate::plant::CoupledTerms;
 use crate::real::Real;
 use crate::surface::{sliding_law, ChannelErrors};
@@ -30,6 +31,8 @@ pub struct Uesmc<F> {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct UesmcLaw<F> {
+    /// Parameter products of the controller's model, computed once.
+    mass: MassProperties<F>,
     /// UE of Σ_X (Ξ̂x) and Σ_Y (Ξ̂y).
     estimators: [UncertaintyEstimator<F>; 2],
     /// The torque held since the last sample.
@@ -44,16 +47,17 @@ impl<F: Real> Uesmc<F> {
     }
 
     fn build(config: ControllerConfig<F>) -> Self {
-        let estimators = [0, 1].map(|i| {
-            UncertaintyEstimator::new(
-                config.gains.estimator(i),
-                config.period,
-                config.initial_estimate[i],
-            )
-        });
+        // Destructured rather than indexed: no bounds check, so no panic path.
+        let [x0, y0] = config.initial_estimate;
+        let g = &config.gains;
+        let estimators = [
+            UncertaintyEstimator::new(g.balance_estimator, config.period, x0),
+            UncertaintyEstimator::new(g.velocity_estimator, config.period, y0),
+        ];
         Self {
             config,
             law: UesmcLaw {
+                mass: MassProperties::of(&config.params),
                 estimators,
                 torque: [F::zero(); 2],
             },
@@ -69,7 +73,7 @@ impl<F: Real> Uesmc<F> {
 
 impl<F: Real> Law<F> for UesmcLaw<F> {
     fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
-        let terms = CoupledTerms::at(&c.params, &m.x);
+        let terms = CoupledTerms::with(&self.mass, &m.x);
         let mut out = Output::default();
         for ch in 0..2 {
             let (sub, t) = terms.channel(ch);

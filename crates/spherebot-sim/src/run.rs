@@ -7,7 +7,7 @@ use crate::integrator::rk4_step_from;
 use crate::scenario::{ControllerKind, Scenario};
 use crate::sensor::Sensor;
 use spherebot_core::controller::{Controller, ControllerConfig, Faults, Measurement, Output};
-use spherebot_core::{CoupledTerms, GainSet, Nnsmc, ParamError, Pid, Plant, Real, State, Uesmc};
+use spherebot_core::{GainSet, Nnsmc, ParamError, Pid, Plant, Real, State, Uesmc};
 
 /// The controller of a run, in float type `F`.
 #[derive(Clone, Debug)]
@@ -178,7 +178,7 @@ pub fn simulate_observed<F: Real>(scenario: &Scenario, mut observe: impl FnMut(&
         let t = k as f64 * s.step;
         let disturbance = xi(t);
         // The model at (t, x) serves the true references of (16) and the first RK4 stage.
-        let terms = CoupledTerms::at(&plant.params, &x);
+        let terms = plant.terms(&x);
         let true_reference = [
             terms.balance.equilibrium_angle(disturbance[0]).0,
             terms.velocity.equilibrium_angle(disturbance[1]).0,
