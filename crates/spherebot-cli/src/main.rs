@@ -11,6 +11,7 @@ use spherebot_core::Preset;
 use spherebot_plot::{write_figures, write_section5_figures, Series};
 use spherebot_sim::control_rate::{lowest_control_rate, Bounds};
 use spherebot_sim::metrics::simulate_with_metrics;
+use spherebot_sim::output::one_line;
 use spherebot_sim::output::{write_json_file, write_text_file, write_trajectory_file};
 use spherebot_sim::reproduce::{reproduce, Run, CONTROLLERS};
 use spherebot_sim::scenario::{ControllerKind, Scenario};
@@ -284,15 +285,24 @@ fn clap_failure(e: &clap::Error) -> Result<(), Failure> {
     }
 }
 
-fn simulate_command(args: &SimulateArgs) -> Result<(), Failure> {
-    let mut scenario =
-        Scenario::from_file(&args.scenario).map_err(|e| Failure::Error(e.to_string()))?;
-    if let Some(kind) = args.controller {
+/// Reads a scenario and applies `--controller` and `--gains`.
+fn load_scenario(
+    path: &std::path::Path,
+    controller: Option<ControllerKind>,
+    gains: Option<Preset>,
+) -> Result<Scenario, Failure> {
+    let mut scenario = Scenario::from_file(path).map_err(|e| Failure::Error(e.to_string()))?;
+    if let Some(kind) = controller {
         scenario.controller.kind = kind;
     }
-    if let Some(preset) = args.gains {
+    if let Some(preset) = gains {
         scenario.controller.gains = preset;
     }
+    Ok(scenario)
+}
+
+fn simulate_command(args: &SimulateArgs) -> Result<(), Failure> {
+    let scenario = load_scenario(&args.scenario, args.controller, args.gains)?;
     let dir = args
         .out
         .clone()
@@ -592,14 +602,7 @@ fn sweep_command(args: &SweepArgs) -> Result<(), Failure> {
 }
 
 fn min_rate_command(args: &MinRateArgs) -> Result<(), Failure> {
-    let mut scenario =
-        Scenario::from_file(&args.scenario).map_err(|e| Failure::Error(e.to_string()))?;
-    if let Some(kind) = args.controller {
-        scenario.controller.kind = kind;
-    }
-    if let Some(preset) = args.gains {
-        scenario.controller.gains = preset;
-    }
+    let scenario = load_scenario(&args.scenario, args.controller, args.gains)?;
     if !(args.max_period.is_finite() && args.max_period >= scenario.step) {
         return Err(Failure::Error(format!(
             "--max-period: must be finite and at least the step {} s (got {})",
@@ -637,13 +640,4 @@ fn min_rate_command(args: &MinRateArgs) -> Result<(), Failure> {
 /// Writes one line to stderr (a closed stderr is ignored, never a panic).
 fn report(line: &str) {
     let _ = writeln!(std::io::stderr(), "{line}");
-}
-
-/// Collapses a possibly multi-line message into one line.
-fn one_line(s: &str) -> String {
-    s.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join("; ")
 }

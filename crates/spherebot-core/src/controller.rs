@@ -189,3 +189,52 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     *held = out;
     out
 }
+
+/// `impl Controller` for a controller struct with the fields `config`, `law`
+/// (a [`Law`]) and `held`, and a `build(config)` constructor: the update goes
+/// through [`guarded_update`], reset rebuilds from the configuration.
+macro_rules! impl_controller {
+    ($name:ident) => {
+        impl<F: $crate::real::Real> $crate::controller::Controller<F> for $name<F> {
+            fn update(
+                &mut self,
+                m: &$crate::controller::Measurement<F>,
+            ) -> $crate::controller::Output<F> {
+                $crate::controller::guarded_update(&self.config, &mut self.law, &mut self.held, m)
+            }
+
+            fn reset(&mut self) {
+                *self = Self::build(self.config);
+            }
+
+            fn period(&self) -> F {
+                self.config.period
+            }
+        }
+    };
+}
+pub(crate) use impl_controller;
+
+impl<F: Real> Output<F> {
+    /// Records channel `ch`'s sliding-mode law: its torque and diagnostics,
+    /// with the estimate Ξ̂ used and the reference (16) with its asin guard.
+    #[inline]
+    pub(crate) fn record_sliding(
+        &mut self,
+        ch: usize,
+        law: &crate::surface::SlidingLaw<F>,
+        estimate: F,
+        (reference, clamped): (F, bool),
+    ) {
+        let d = &mut self.diagnostics;
+        self.torque[ch] = law.torque;
+        d.surfaces[2 * ch] = law.shell_surface;
+        d.surfaces[2 * ch + 1] = law.pendulum_surface;
+        d.sliding[ch] = law.surface;
+        d.estimate[ch] = estimate;
+        d.pendulum_reference[ch] = reference;
+        d.equivalent[2 * ch] = law.equivalent[0];
+        d.equivalent[2 * ch + 1] = law.equivalent[1];
+        d.faults.asin_clamp[ch] = clamped;
+    }
+}

@@ -12,9 +12,9 @@
 //! one surface per subsystem only λ1d1 + λ2d2 is identifiable, so the
 //! pendulum reference (16) uses Ξ̂ = (λ1d̂1 + λ2d̂2)/(λ1h1 + λ2h2).
 
-use crate::controller::{guarded_update, Controller, ControllerConfig, Law, Measurement, Output};
-use crate::params::ParamError;
+use crate::controller::{ControllerConfig, Law, Measurement, Output};
 use crate::model::MassProperties;
+use crate::params::ParamError;
 use crate::plant::CoupledTerms;
 use crate::real::Real;
 use crate::surface::{sliding_law, ChannelErrors};
@@ -125,16 +125,7 @@ impl<F: Real> Law<F> for NnsmcLaw<F> {
                     *wi = *wi + rate * *p;
                 }
             }
-            let d = &mut out.diagnostics;
-            out.torque[ch] = law.torque;
-            d.surfaces[2 * ch] = law.shell_surface;
-            d.surfaces[2 * ch + 1] = law.pendulum_surface;
-            d.sliding[ch] = law.surface;
-            d.estimate[ch] = xi_hat;
-            d.pendulum_reference[ch] = reference;
-            d.equivalent[2 * ch] = law.equivalent[0];
-            d.equivalent[2 * ch + 1] = law.equivalent[1];
-            d.faults.asin_clamp[ch] = clamped;
+            out.record_sliding(ch, &law, xi_hat, (reference, clamped));
         }
         out
     }
@@ -142,16 +133,4 @@ impl<F: Real> Law<F> for NnsmcLaw<F> {
     fn interrupt(&mut self) {}
 }
 
-impl<F: Real> Controller<F> for Nnsmc<F> {
-    fn update(&mut self, m: &Measurement<F>) -> Output<F> {
-        guarded_update(&self.config, &mut self.law, &mut self.held, m)
-    }
-
-    fn reset(&mut self) {
-        *self = Self::build(self.config);
-    }
-
-    fn period(&self) -> F {
-        self.config.period
-    }
-}
+crate::controller::impl_controller!(Nnsmc);

@@ -14,9 +14,9 @@
 //! samples. An output limit and conditional-integration anti-windup are
 //! available; the paper preset has neither.
 
-use crate::controller::{guarded_update, Controller, ControllerConfig, Law, Measurement, Output};
-use crate::params::ParamError;
+use crate::controller::{ControllerConfig, Law, Measurement, Output};
 use crate::model::MassProperties;
+use crate::params::ParamError;
 use crate::projection::projected_lengths;
 use crate::real::Real;
 use crate::surface::ChannelErrors;
@@ -91,16 +91,4 @@ impl<F: Real> Law<F> for PidLaw<F> {
     fn interrupt(&mut self) {}
 }
 
-impl<F: Real> Controller<F> for Pid<F> {
-    fn update(&mut self, m: &Measurement<F>) -> Output<F> {
-        guarded_update(&self.config, &mut self.law, &mut self.held, m)
-    }
-
-    fn reset(&mut self) {
-        *self = Self::build(self.config);
-    }
-
-    fn period(&self) -> F {
-        self.config.period
-    }
-}
+crate::controller::impl_controller!(Pid);

@@ -2,10 +2,10 @@
 //! (Theorem 1): references (16), errors (15), surfaces (18), (21), the UE
 //! (22)–(27) and the control (29), for Σ_X and Σ_Y.
 
-use crate::controller::{guarded_update, Controller, ControllerConfig, Law, Measurement, Output};
+use crate::controller::{ControllerConfig, Law, Measurement, Output};
 use crate::estimator::UncertaintyEstimator;
-use crate::params::ParamError;
 use crate::model::MassProperties;
+use crate::params::ParamError;
 use crate::plant::CoupledTerms;
 use crate::real::Real;
 use crate::surface::{sliding_law, ChannelErrors};
@@ -89,17 +89,7 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
             let coupling = gains.lambda_shell * t.h1 + gains.lambda_pendulum * t.h2;
             est.commit(rates, &t, law.torque, coupling, law.surface);
             self.torque[ch] = law.torque;
-
-            let d = &mut out.diagnostics;
-            out.torque[ch] = law.torque;
-            d.surfaces[2 * ch] = law.shell_surface;
-            d.surfaces[2 * ch + 1] = law.pendulum_surface;
-            d.sliding[ch] = law.surface;
-            d.estimate[ch] = xi_hat;
-            d.pendulum_reference[ch] = reference;
-            d.equivalent[2 * ch] = law.equivalent[0];
-            d.equivalent[2 * ch + 1] = law.equivalent[1];
-            d.faults.asin_clamp[ch] = clamped;
+            out.record_sliding(ch, &law, xi_hat, (reference, clamped));
         }
         out
     }
@@ -111,16 +101,4 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
     }
 }
 
-impl<F: Real> Controller<F> for Uesmc<F> {
-    fn update(&mut self, m: &Measurement<F>) -> Output<F> {
-        guarded_update(&self.config, &mut self.law, &mut self.held, m)
-    }
-
-    fn reset(&mut self) {
-        *self = Self::build(self.config);
-    }
-
-    fn period(&self) -> F {
-        self.config.period
-    }
-}
+crate::controller::impl_controller!(Uesmc);

@@ -66,3 +66,13 @@ pub fn write_json_file<T: serde::Serialize>(value: &T, path: &Path) -> Result<()
 pub fn write_text_file(text: &str, path: &Path) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
+
+/// Collapses a possibly multi-line message into one line (`; ` between the
+/// lines): every error spherebot reports is one line.
+pub fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}

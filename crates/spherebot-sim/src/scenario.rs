@@ -2,6 +2,7 @@
 
 use crate::actuator::ActuatorModel;
 use crate::disturbance::{Channel, Pulse, Schedule};
+use crate::output::one_line;
 use crate::sensor::{Dropout, SensorModel};
 use spherebot_core::{Preset, RobotParams};
 
@@ -172,15 +173,6 @@ impl std::fmt::Display for ScenarioError {
 }
 
 impl std::error::Error for ScenarioError {}
-
-/// Collapses a possibly multi-line message into one line.
-fn one_line(s: &str) -> String {
-    s.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join("; ")
-}
 
 /// Section 4's Ξx: Ms·g·E with E = 47/375, i.e. exactly mp·g·l/2 (ERRATA).
 fn section4_eccentric_torque() -> f64 {

@@ -42,6 +42,7 @@
 //! so memory stays small for thousands of runs.
 
 use crate::metrics::{Accumulator, DivergedField, Metrics, METRIC_NAMES};
+use crate::output::one_line;
 use crate::run::simulate_observed;
 use crate::scenario::{ControllerKind, Scenario, ScenarioError};
 use rayon::prelude::*;
@@ -289,14 +290,6 @@ impl std::fmt::Display for SweepError {
 }
 
 impl std::error::Error for SweepError {}
-
-fn one_line(s: &str) -> String {
-    s.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join("; ")
-}
 
 /// A scenario error without its (meaningless, re-serialised) line number.
 fn scenario_problem(e: &ScenarioError) -> String {
