@@ -73,8 +73,7 @@ impl<F: Real> Law<F> for PidLaw<F> {
             let unclamped = -(g.kp * error + g.ki * candidate + g.kd * rate);
             let limit = g.torque_limit;
             let torque = unclamped.max(-limit).min(limit);
-            // Conditional integration: while saturated, integrate only when
-            // that moves the output back inside the limit.
+            // Conditional integration: no integration while the output saturates.
             let saturated = torque != unclamped;
             if !(g.anti_windup && saturated) {
                 self.integral[ch] = candidate;
@@ -92,3 +91,51 @@ impl<F: Real> Law<F> for PidLaw<F> {
 }
 
 crate::controller::impl_controller!(Pid);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::Controller;
+    use crate::gains::{GainSet, Preset};
+
+    fn pid(limit: f64, anti_windup: bool) -> Pid<f64> {
+        let mut g = GainSet::preset(Preset::Paper);
+        g.pid.torque_limit = limit;
+        g.pid.anti_windup = anti_windup;
+        Pid::new(ControllerConfig::section4(g, 0.01)).unwrap()
+    }
+
+    /// A constant shell error e = 1 rad (pendulum at its reference, Ξ = 0):
+    /// the unlimited output is −(Kp + Ki·t)·e, exactly.
+    fn run(c: &mut Pid<f64>, samples: usize) -> f64 {
+        let m = Measurement {
+            t: 0.0,
+            x: [1.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0],
+            true_disturbance: [0.0; 2],
+        };
+        let mut tau = 0.0;
+        for _ in 0..samples {
+            tau = c.update(&m).torque[0];
+        }
+        tau
+    }
+
+    #[test]
+    fn paper_pid_is_unlimited_and_integrates() {
+        let mut c = pid(f64::INFINITY, false);
+        // After 100 samples of 0.01 s: −(3.4 + 0.02·1.0) = −3.42.
+        assert!((run(&mut c, 100) + 3.42).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_limit_clamps_and_anti_windup_stops_the_integral() {
+        let mut wound = pid(2.0, false);
+        let mut guarded = pid(2.0, true);
+        assert_eq!(run(&mut wound, 100), -2.0);
+        assert_eq!(run(&mut guarded, 100), -2.0);
+        // 100 sums of 0.01: 1 up to rounding.
+        assert!((wound.law.integral[0] - 1.0).abs() < 1e-12);
+        // Saturated from the first sample: conditional integration never integrates.
+        assert_eq!(guarded.law.integral[0], 0.0);
+    }
+}
