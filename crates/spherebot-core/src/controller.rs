@@ -142,8 +142,11 @@ impl<F: Real> ControllerConfig<F> {
 
 /// The arithmetic of one update, on a copy of the controller's state.
 pub(crate) trait Law<F: Real>: Copy {
+    /// What the law reads but never changes (configuration, precomputed
+    /// constants): kept out of `Self` so that the guard's backup is small.
+    type Fixed;
     /// Computes the output and advances `self` by one sample.
-    fn step(&mut self, config: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F>;
+    fn step(&mut self, fixed: &Self::Fixed, m: &Measurement<F>) -> Output<F>;
     /// Called instead of committing a step after a fault: forget whatever
     /// links this sample to the next (e.g. the estimator's last sample).
     fn interrupt(&mut self);
@@ -153,7 +156,7 @@ pub(crate) trait Law<F: Real>: Copy {
 /// when the measurement, the output and the diagnostics are all finite;
 /// otherwise the state is restored, the last output held and the fault reported.
 pub(crate) fn guarded_update<F: Real, L: Law<F>>(
-    config: &ControllerConfig<F>,
+    fixed: &L::Fixed,
     law: &mut L,
     held: &mut Output<F>,
     m: &Measurement<F>,
@@ -171,7 +174,7 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
         return out;
     }
     let backup = *law;
-    let out = law.step(config, m);
+    let out = law.step(fixed, m);
     let d = &out.diagnostics;
     let finite_output = out.torque.iter().all(|v| v.is_finite())
         && d.estimate.iter().all(|v| v.is_finite())
@@ -190,9 +193,10 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     out
 }
 
-/// `impl Controller` for a controller struct with the fields `config`, `law`
-/// (a [`Law`]) and `held`, and a `build(config)` constructor: the update goes
-/// through [`guarded_update`], reset rebuilds from the configuration.
+/// `impl Controller` for a controller struct with the fields `fixed` (whose
+/// `config` is the [`ControllerConfig`]), `law` (a [`Law`]) and `held`, and a
+/// `build(config)` constructor: the update goes through [`guarded_update`],
+/// reset rebuilds from the configuration.
 macro_rules! impl_controller {
     ($name:ident) => {
         impl<F: $crate::real::Real> $crate::controller::Controller<F> for $name<F> {
@@ -200,20 +204,37 @@ macro_rules! impl_controller {
                 &mut self,
                 m: &$crate::controller::Measurement<F>,
             ) -> $crate::controller::Output<F> {
-                $crate::controller::guarded_update(&self.config, &mut self.law, &mut self.held, m)
+                $crate::controller::guarded_update(&self.fixed, &mut self.law, &mut self.held, m)
             }
 
             fn reset(&mut self) {
-                *self = Self::build(self.config);
+                *self = Self::build(self.fixed.config);
             }
 
             fn period(&self) -> F {
-                self.config.period
+                self.fixed.config.period
             }
         }
     };
 }
 pub(crate) use impl_controller;
+
+/// The fixed part of a controller without estimator state: its
+/// configuration and the parameter products of its model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Fixed<F> {
+    pub(crate) config: ControllerConfig<F>,
+    pub(crate) mass: crate::model::MassProperties<F>,
+}
+
+impl<F: Real> Fixed<F> {
+    pub(crate) fn new(config: ControllerConfig<F>) -> Self {
+        Self {
+            config,
+            mass: crate::model::MassProperties::of(&config.params),
+        }
+    }
+}
 
 impl<F: Real> Output<F> {
     /// Records channel `ch`'s sliding-mode law: its torque and diagnostics,

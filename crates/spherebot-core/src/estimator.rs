@@ -41,19 +41,40 @@ struct Sample<F> {
     gain: [F; 2],
 }
 
-/// The UE of one subsystem: Ξ̂x for Σ_X (ℓ1, n1, Γ1, ρ1) or Ξ̂y for Σ_Y.
+/// The constants of one UE's discretisation, fixed by its gains and T.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct UncertaintyEstimator<F> {
+pub struct EstimatorCoefficients<F> {
     gains: EstimatorGains<F>,
     period: F,
     /// 1/T, so that the rate increment costs a multiply.
     inv_period: F,
-    /// e^(−T/ℓ): the discrete filter pole of (22).
-    filter_pole: F,
+    /// 1 − e^(−T/ℓ): the input weight of the discrete filters (22).
+    filter_gain: F,
     /// e^(−nT): the discrete forgetting factor of (24).
     forgetting_factor: F,
     /// (1 − e^(−nT))/n: the input weight of (24) over one sample.
     forgetting_weight: F,
+}
+
+impl<F: Real> EstimatorCoefficients<F> {
+    /// The coefficients for `gains` and sample period `period` > 0.
+    pub fn new(gains: EstimatorGains<F>, period: F) -> Self {
+        let nt = gains.forgetting * period;
+        Self {
+            gains,
+            period,
+            inv_period: F::one() / period,
+            filter_gain: F::one() - (-period / gains.filter_time).exponential(),
+            forgetting_factor: (-nt).exponential(),
+            forgetting_weight: period * phi1(-nt),
+        }
+    }
+}
+
+/// The state of one UE: what changes from sample to sample (kept apart from
+/// the coefficients so that the controller's no-NaN guard copies only this).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EstimatorState<F> {
     /// The regression target of (24), (X − X_f)/ℓ − ω_f: the filtered
     /// (X_k − X_{k−1})/T − ω̄. One filter serves both terms of (22), since
     /// the filter is linear with the same pole and zero start for both.
@@ -66,7 +87,6 @@ pub struct UncertaintyEstimator<F> {
     q: F,
     /// Ξ̂.
     estimate: F,
-    initial_estimate: F,
     previous: Option<Sample<F>>,
 }
 
@@ -75,46 +95,22 @@ fn dot<F: Real>(a: [F; 2], b: [F; 2]) -> F {
     a[0] * b[0] + a[1] * b[1]
 }
 
-impl<F: Real> UncertaintyEstimator<F> {
-    /// A UE with sample period `period` > 0, starting from Ξ̂(0) = `initial_estimate`
-    /// and zero filters, P(0) = Q(0) = 0.
-    pub fn new(gains: EstimatorGains<F>, period: F, initial_estimate: F) -> Self {
-        let nt = gains.forgetting * period;
+impl<F: Real> EstimatorState<F> {
+    /// Zero filters, P(0) = Q(0) = 0, Ξ̂(0) = `initial_estimate`.
+    pub fn new(initial_estimate: F) -> Self {
         Self {
-            gains,
-            period,
-            inv_period: F::one() / period,
-            filter_pole: (-period / gains.filter_time).exponential(),
-            forgetting_factor: (-nt).exponential(),
-            forgetting_weight: period * phi1(-nt),
             target_f: [F::zero(); 2],
             gain_f: [F::zero(); 2],
             p: F::zero(),
             q: F::zero(),
             estimate: initial_estimate,
-            initial_estimate,
             previous: None,
         }
-    }
-
-    /// Back to the initial state.
-    pub fn reset(&mut self) {
-        *self = Self::new(self.gains, self.period, self.initial_estimate);
     }
 
     /// The current estimate Ξ̂, N·m.
     pub fn estimate(&self) -> F {
         self.estimate
-    }
-
-    /// P of (24).
-    pub fn p(&self) -> F {
-        self.p
-    }
-
-    /// Q of (24).
-    pub fn q(&self) -> F {
-        self.q
     }
 
     /// H = PΞ̂ − Q of (26).
@@ -126,7 +122,13 @@ impl<F: Real> UncertaintyEstimator<F> {
     /// ended, from the rates and model terms measured now and the torque
     /// that was held over that sample. The first call only starts the record.
     #[inline]
-    pub fn observe(&mut self, rates: [F; 2], terms: &ExplicitTerms<F>, held_torque: F) {
+    pub fn observe(
+        &mut self,
+        k: &EstimatorCoefficients<F>,
+        rates: [F; 2],
+        terms: &ExplicitTerms<F>,
+        held_torque: F,
+    ) {
         let Some(prev) = self.previous else {
             return;
         };
@@ -134,15 +136,15 @@ impl<F: Real> UncertaintyEstimator<F> {
         let drift_now = terms.drift(held_torque);
         let gain_now = terms.disturbance_gain();
         // z⁺ = αz + (1 − α)u, written z + (1 − α)(u − z): one multiply.
-        let b = F::one() - self.filter_pole;
+        let b = k.filter_gain;
         for i in 0..2 {
-            let rate = (rates[i] - prev.rates[i]) * self.inv_period;
+            let rate = (rates[i] - prev.rates[i]) * k.inv_period;
             let drift = half * (prev.drift[i] + drift_now[i]);
             let gain = half * (prev.gain[i] + gain_now[i]);
             self.target_f[i] = self.target_f[i] + b * (rate - drift - self.target_f[i]);
             self.gain_f[i] = self.gain_f[i] + b * (gain - self.gain_f[i]);
         }
-        let (e, w) = (self.forgetting_factor, self.forgetting_weight);
+        let (e, w) = (k.forgetting_factor, k.forgetting_weight);
         self.p = e * self.p + w * dot(self.gain_f, self.gain_f);
         self.q = e * self.q + w * dot(self.gain_f, self.target_f);
     }
@@ -153,6 +155,7 @@ impl<F: Real> UncertaintyEstimator<F> {
     #[inline]
     pub fn commit(
         &mut self,
+        k: &EstimatorCoefficients<F>,
         rates: [F; 2],
         terms: &ExplicitTerms<F>,
         torque: F,
@@ -164,20 +167,98 @@ impl<F: Real> UncertaintyEstimator<F> {
             drift: terms.drift(torque),
             gain: terms.disturbance_gain(),
         });
-        self.advance(coupling * surface);
+        self.advance(k, coupling * surface);
     }
 
     /// Advances Ξ̂ by one sample of (27) with the sliding term ρ·`coupled_surface` held.
     #[inline]
-    pub fn advance(&mut self, coupled_surface: F) {
-        let g = self.gains;
+    pub fn advance(&mut self, k: &EstimatorCoefficients<F>, coupled_surface: F) {
+        let g = &k.gains;
         let rate = -g.gamma * self.h() + g.rho * coupled_surface;
-        self.estimate = self.estimate + self.period * phi1(-g.gamma * self.p * self.period) * rate;
+        self.estimate = self.estimate + k.period * phi1(-g.gamma * self.p * k.period) * rate;
     }
 
     /// Forgets the last sample (after a measurement fault), so that the next
     /// regression does not difference across the gap.
     pub fn break_record(&mut self) {
         self.previous = None;
+    }
+}
+
+/// The UE of one subsystem: Ξ̂x for Σ_X (ℓ1, n1, Γ1, ρ1) or Ξ̂y for Σ_Y —
+/// its coefficients and its state together.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UncertaintyEstimator<F> {
+    coefficients: EstimatorCoefficients<F>,
+    state: EstimatorState<F>,
+    initial_estimate: F,
+}
+
+impl<F: Real> UncertaintyEstimator<F> {
+    /// A UE with sample period `period` > 0, starting from Ξ̂(0) = `initial_estimate`
+    /// and zero filters, P(0) = Q(0) = 0.
+    pub fn new(gains: EstimatorGains<F>, period: F, initial_estimate: F) -> Self {
+        Self {
+            coefficients: EstimatorCoefficients::new(gains, period),
+            state: EstimatorState::new(initial_estimate),
+            initial_estimate,
+        }
+    }
+
+    /// Back to the initial state.
+    pub fn reset(&mut self) {
+        self.state = EstimatorState::new(self.initial_estimate);
+    }
+
+    /// The current estimate Ξ̂, N·m.
+    pub fn estimate(&self) -> F {
+        self.state.estimate
+    }
+
+    /// P of (24).
+    pub fn p(&self) -> F {
+        self.state.p
+    }
+
+    /// Q of (24).
+    pub fn q(&self) -> F {
+        self.state.q
+    }
+
+    /// H = PΞ̂ − Q of (26).
+    pub fn h(&self) -> F {
+        self.state.h()
+    }
+
+    /// See [`EstimatorState::observe`].
+    #[inline]
+    pub fn observe(&mut self, rates: [F; 2], terms: &ExplicitTerms<F>, held_torque: F) {
+        self.state
+            .observe(&self.coefficients, rates, terms, held_torque);
+    }
+
+    /// See [`EstimatorState::commit`].
+    #[inline]
+    pub fn commit(
+        &mut self,
+        rates: [F; 2],
+        terms: &ExplicitTerms<F>,
+        torque: F,
+        coupling: F,
+        surface: F,
+    ) {
+        self.state
+            .commit(&self.coefficients, rates, terms, torque, coupling, surface);
+    }
+
+    /// See [`EstimatorState::advance`].
+    #[inline]
+    pub fn advance(&mut self, coupled_surface: F) {
+        self.state.advance(&self.coefficients, coupled_surface);
+    }
+
+    /// See [`EstimatorState::break_record`].
+    pub fn break_record(&mut self) {
+        self.state.break_record();
     }
 }

@@ -141,8 +141,9 @@ impl<F: Real> Subsystem<F> {
         let inv_det = F::one() / (a * c - bcos * bcos);
         let qd2 = pendulum_rate * pendulum_rate;
         ExplicitTerms {
-            f1: (b * c * qd2 * sin_q + b * d * sin_q * cos_q) * inv_det,
-            f2: -(a * d * sin_q + bcos * b * qd2 * sin_q) * inv_det,
+            // (b c q̇² sin q + b d sin q cos q)/D and −(a d sin q + b² cos q q̇² sin q)/D, factored.
+            f1: b * sin_q * (c * qd2 + d * cos_q) * inv_det,
+            f2: -sin_q * (a * d + bcos * b * qd2) * inv_det,
             beta1: (c - bcos) * inv_det,
             beta2: (a - bcos) * inv_det,
             h1: -c * inv_det,

@@ -12,8 +12,7 @@
 //! one surface per subsystem only λ1d1 + λ2d2 is identifiable, so the
 //! pendulum reference (16) uses Ξ̂ = (λ1d̂1 + λ2d̂2)/(λ1h1 + λ2h2).
 
-use crate::controller::{ControllerConfig, Law, Measurement, Output};
-use crate::model::MassProperties;
+use crate::controller::{ControllerConfig, Fixed, Law, Measurement, Output};
 use crate::params::ParamError;
 use crate::plant::CoupledTerms;
 use crate::real::Real;
@@ -59,15 +58,13 @@ impl Basis {
 /// The NNSMC controller for both subsystems.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Nnsmc<F> {
-    config: ControllerConfig<F>,
+    fixed: Fixed<F>,
     law: NnsmcLaw<F>,
     held: Output<F>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct NnsmcLaw<F> {
-    /// Parameter products of the controller's model, computed once.
-    mass: MassProperties<F>,
     /// Weights per channel: [shell row (V̂h / Ŵh), pendulum row (V̂g / Ŵg)].
     weights: [[[F; NODES]; 2]; 2],
 }
@@ -86,9 +83,8 @@ impl<F: Real> Nnsmc<F> {
 
     fn build(config: ControllerConfig<F>) -> Self {
         Self {
-            config,
+            fixed: Fixed::new(config),
             law: NnsmcLaw {
-                mass: MassProperties::of(&config.params),
                 weights: [[[F::zero(); NODES]; 2]; 2],
             },
             held: Output::default(),
@@ -97,8 +93,11 @@ impl<F: Real> Nnsmc<F> {
 }
 
 impl<F: Real> Law<F> for NnsmcLaw<F> {
-    fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
-        let terms = CoupledTerms::with(&self.mass, &m.x);
+    type Fixed = Fixed<F>;
+
+    fn step(&mut self, fixed: &Fixed<F>, m: &Measurement<F>) -> Output<F> {
+        let c = &fixed.config;
+        let terms = CoupledTerms::with(&fixed.mass, &m.x);
         let mut out = Output::default();
         for ch in 0..2 {
             let (sub, t) = terms.channel(ch);

@@ -14,8 +14,7 @@
 //! samples. An output limit and conditional-integration anti-windup are
 //! available; the paper preset has neither.
 
-use crate::controller::{ControllerConfig, Law, Measurement, Output};
-use crate::model::MassProperties;
+use crate::controller::{ControllerConfig, Fixed, Law, Measurement, Output};
 use crate::params::ParamError;
 use crate::projection::projected_lengths;
 use crate::real::Real;
@@ -24,15 +23,13 @@ use crate::surface::ChannelErrors;
 /// The PID controller for both subsystems.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pid<F> {
-    config: ControllerConfig<F>,
+    fixed: Fixed<F>,
     law: PidLaw<F>,
     held: Output<F>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct PidLaw<F> {
-    /// Parameter products of the controller's model, computed once.
-    mass: MassProperties<F>,
     /// ∫(e_shell + e_pend) dt per channel.
     integral: [F; 2],
 }
@@ -46,9 +43,8 @@ impl<F: Real> Pid<F> {
 
     fn build(config: ControllerConfig<F>) -> Self {
         Self {
-            config,
+            fixed: Fixed::new(config),
             law: PidLaw {
-                mass: MassProperties::of(&config.params),
                 integral: [F::zero(); 2],
             },
             held: Output::default(),
@@ -57,13 +53,16 @@ impl<F: Real> Pid<F> {
 }
 
 impl<F: Real> Law<F> for PidLaw<F> {
-    fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
+    type Fixed = Fixed<F>;
+
+    fn step(&mut self, fixed: &Fixed<F>, m: &Measurement<F>) -> Output<F> {
+        let c = &fixed.config;
         let g = c.gains.pid;
         // PID needs only d = mp g L of each subsystem, for its reference.
-        let l = projected_lengths(self.mass.length, m.x[2], m.x[6]);
+        let l = projected_lengths(fixed.mass.length, m.x[2], m.x[6]);
         let mut out = Output::default();
         for ch in 0..2 {
-            let sub = self.mass.subsystem([l.balance, l.velocity][ch]);
+            let sub = fixed.mass.subsystem([l.balance, l.velocity][ch]);
             let xi = m.true_disturbance[ch];
             let (reference, clamped) = sub.equilibrium_angle(xi);
             let e = ChannelErrors::of(&m.x, 4 * ch, m.t, c.channel_velocity(ch), reference);

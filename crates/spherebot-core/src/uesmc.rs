@@ -3,7 +3,7 @@
 //! (22)–(27) and the control (29), for Σ_X and Σ_Y.
 
 use crate::controller::{ControllerConfig, Law, Measurement, Output};
-use crate::estimator::UncertaintyEstimator;
+use crate::estimator::{EstimatorCoefficients, EstimatorState};
 use crate::model::MassProperties;
 use crate::params::ParamError;
 use crate::plant::CoupledTerms;
@@ -24,17 +24,24 @@ use crate::surface::{sliding_law, ChannelErrors};
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Uesmc<F> {
-    config: ControllerConfig<F>,
+    fixed: UesmcFixed<F>,
     law: UesmcLaw<F>,
     held: Output<F>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct UesmcLaw<F> {
+struct UesmcFixed<F> {
+    config: ControllerConfig<F>,
     /// Parameter products of the controller's model, computed once.
     mass: MassProperties<F>,
-    /// UE of Σ_X (Ξ̂x) and Σ_Y (Ξ̂y).
-    estimators: [UncertaintyEstimator<F>; 2],
+    /// The discretisation constants of the UEs of Σ_X and Σ_Y.
+    estimators: [EstimatorCoefficients<F>; 2],
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct UesmcLaw<F> {
+    /// UE states of Σ_X (Ξ̂x) and Σ_Y (Ξ̂y).
+    estimators: [EstimatorState<F>; 2],
     /// The torque held since the last sample.
     torque: [F; 2],
 }
@@ -50,30 +57,35 @@ impl<F: Real> Uesmc<F> {
         // Destructured rather than indexed: no bounds check, so no panic path.
         let [x0, y0] = config.initial_estimate;
         let g = &config.gains;
-        let estimators = [
-            UncertaintyEstimator::new(g.balance_estimator, config.period, x0),
-            UncertaintyEstimator::new(g.velocity_estimator, config.period, y0),
-        ];
         Self {
-            config,
-            law: UesmcLaw {
+            fixed: UesmcFixed {
+                config,
                 mass: MassProperties::of(&config.params),
-                estimators,
+                estimators: [
+                    EstimatorCoefficients::new(g.balance_estimator, config.period),
+                    EstimatorCoefficients::new(g.velocity_estimator, config.period),
+                ],
+            },
+            law: UesmcLaw {
+                estimators: [EstimatorState::new(x0), EstimatorState::new(y0)],
                 torque: [F::zero(); 2],
             },
             held: Output::default(),
         }
     }
 
-    /// The estimator of channel 0 (Σ_X) or 1 (Σ_Y).
-    pub fn estimator(&self, channel: usize) -> &UncertaintyEstimator<F> {
+    /// The estimator state of channel 0 (Σ_X) or 1 (Σ_Y).
+    pub fn estimator(&self, channel: usize) -> &EstimatorState<F> {
         &self.law.estimators[channel.min(1)]
     }
 }
 
 impl<F: Real> Law<F> for UesmcLaw<F> {
-    fn step(&mut self, c: &ControllerConfig<F>, m: &Measurement<F>) -> Output<F> {
-        let terms = CoupledTerms::with(&self.mass, &m.x);
+    type Fixed = UesmcFixed<F>;
+
+    fn step(&mut self, fixed: &UesmcFixed<F>, m: &Measurement<F>) -> Output<F> {
+        let c = &fixed.config;
+        let terms = CoupledTerms::with(&fixed.mass, &m.x);
         let mut out = Output::default();
         for ch in 0..2 {
             let (sub, t) = terms.channel(ch);
@@ -81,13 +93,20 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
             let o = 4 * ch;
             let rates = [m.x[o + 1], m.x[o + 3]];
             let est = &mut self.estimators[ch];
-            est.observe(rates, &t, self.torque[ch]);
+            est.observe(&fixed.estimators[ch], rates, &t, self.torque[ch]);
             let xi_hat = est.estimate();
             let (reference, clamped) = sub.equilibrium_angle(xi_hat);
             let errors = ChannelErrors::of(&m.x, o, m.t, c.channel_velocity(ch), reference);
             let law = sliding_law(&gains, &errors, &t, [t.h1 * xi_hat, t.h2 * xi_hat]);
             let coupling = gains.lambda_shell * t.h1 + gains.lambda_pendulum * t.h2;
-            est.commit(rates, &t, law.torque, coupling, law.surface);
+            est.commit(
+                &fixed.estimators[ch],
+                rates,
+                &t,
+                law.torque,
+                coupling,
+                law.surface,
+            );
             self.torque[ch] = law.torque;
             out.record_sliding(ch, &law, xi_hat, (reference, clamped));
         }
