@@ -43,7 +43,7 @@ enum Command {
     /// CSV is still written up to that point, the reason goes to stderr), 1 on
     /// any error (one line "error: ..." on stderr).
     Simulate(SimulateArgs),
-    /// Reproduces section 4: UESMC, NNSMC and PID under both gain presets.
+    /// Reproduces sections 4 and 5: UESMC, NNSMC and PID under both gain presets.
     ///
     /// Runs the scenario (default scenarios/paper-section-4.toml) with each
     /// controller and each preset (paper, corrected) on all cores, and writes

@@ -28,10 +28,54 @@ pub struct Measurement<F> {
 pub struct Faults {
     /// |Ξ̂/(mp g L)| ≥ 1 in (16) for (Σ_X, Σ_Y): the reference angle was clamped to ±π/2.
     pub asin_clamp: [bool; 2],
-    /// A measurement field was NaN or infinite: the last output was held.
+    /// A measurement field was NaN, infinite or outside [`LIMITS`] (no real
+    /// robot measures it): the last output was held.
     pub non_finite_input: bool,
-    /// The update produced a non-finite value: the last output was held.
+    /// The update produced a non-finite value, a torque beyond
+    /// [`Limits::torque`], or a non-finite internal state: the state was
+    /// rolled back and the last output held.
     pub non_finite_output: bool,
+}
+
+/// Magnitudes beyond which a measurement or a torque cannot be physical. A
+/// measurement beyond them is treated like a NaN (a sensor or bus fault), so
+/// that a single absurd sample cannot drive the estimators to overflow.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// |t|, s (about 30 years).
+    pub time: f64,
+    /// |x1|, |x3|, |x5|, |x7|, rad (the shell angles grow with the distance
+    /// rolled: 10⁶ rad is ~170 km for R = 0.175 m).
+    pub angle: f64,
+    /// |x2|, |x4|, |x6|, |x8|, rad/s.
+    pub rate: f64,
+    /// |Ξx|, |Ξy| given to PID, and |τx|, |τy| produced, N·m.
+    pub torque: f64,
+}
+
+/// The limits every controller applies.
+pub const LIMITS: Limits = Limits {
+    time: 1e9,
+    angle: 1e6,
+    rate: 1e4,
+    torque: 1e6,
+};
+
+/// True when every field of `m` is finite and within [`LIMITS`].
+fn plausible<F: Real>(m: &Measurement<F>) -> bool {
+    let within = |v: F, limit: f64| v.is_finite() && v.abs() <= F::of(limit);
+    within(m.t, LIMITS.time)
+        && m.x.iter().enumerate().all(|(i, v)| {
+            within(
+                *v,
+                if i % 2 == 0 {
+                    LIMITS.angle
+                } else {
+                    LIMITS.rate
+                },
+            )
+        })
+        && m.true_disturbance.iter().all(|v| within(*v, LIMITS.torque))
 }
 
 impl Faults {
@@ -150,21 +194,22 @@ pub(crate) trait Law<F: Real>: Copy {
     /// Called instead of committing a step after a fault: forget whatever
     /// links this sample to the next (e.g. the estimator's last sample).
     fn interrupt(&mut self);
+    /// True when every number of the state is finite.
+    fn is_finite(&self) -> bool;
 }
 
 /// The no-panic, no-NaN guard around a [`Law`]: the state advances only
-/// when the measurement, the output and the diagnostics are all finite;
-/// otherwise the state is restored, the last output held and the fault reported.
+/// when the measurement is plausible ([`LIMITS`]) and the output, the
+/// diagnostics and the new state are all finite (the torque within
+/// [`LIMITS`]); otherwise the state is restored, the last output held and
+/// the fault reported.
 pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     fixed: &L::Fixed,
     law: &mut L,
     held: &mut Output<F>,
     m: &Measurement<F>,
 ) -> Output<F> {
-    let finite_input = m.t.is_finite()
-        && m.x.iter().all(|v| v.is_finite())
-        && m.true_disturbance.iter().all(|v| v.is_finite());
-    if !finite_input {
+    if !plausible(m) {
         law.interrupt();
         let mut out = *held;
         out.diagnostics.faults = Faults {
@@ -176,9 +221,11 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     let backup = *law;
     let out = law.step(fixed, m);
     let d = &out.diagnostics;
-    let finite_output = out.torque.iter().all(|v| v.is_finite())
+    let limit = F::of(LIMITS.torque);
+    let finite_output = out.torque.iter().all(|v| v.is_finite() && v.abs() <= limit)
         && d.estimate.iter().all(|v| v.is_finite())
-        && d.sliding.iter().all(|v| v.is_finite());
+        && d.sliding.iter().all(|v| v.is_finite())
+        && law.is_finite();
     if !finite_output {
         *law = backup;
         law.interrupt();

@@ -183,6 +183,17 @@ impl<F: Real> EstimatorState<F> {
     pub fn break_record(&mut self) {
         self.previous = None;
     }
+
+    /// True when every number of the state is finite.
+    pub fn is_finite(&self) -> bool {
+        let ok = |v: &[F]| v.iter().all(|x| x.is_finite());
+        ok(&self.target_f)
+            && ok(&self.gain_f)
+            && ok(&[self.p, self.q, self.estimate])
+            && self
+                .previous
+                .is_none_or(|s| ok(&s.rates) && ok(&s.drift) && ok(&s.gain))
+    }
 }
 
 /// The UE of one subsystem: Ξ̂x for Σ_X (ℓ1, n1, Γ1, ρ1) or Ξ̂y for Σ_Y —

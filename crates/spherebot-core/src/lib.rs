@@ -38,7 +38,7 @@ pub mod real;
 pub mod surface;
 pub mod uesmc;
 
-pub use controller::{Controller, ControllerConfig, Measurement, Output};
+pub use controller::{Controller, ControllerConfig, Measurement, Output, LIMITS};
 pub use gains::{GainSet, Preset};
 pub use nnsmc::Nnsmc;
 pub use params::{ParamError, Problem, RobotParams};

@@ -130,6 +130,14 @@ impl<F: Real> Law<F> for NnsmcLaw<F> {
     }
 
     fn interrupt(&mut self) {}
+
+    fn is_finite(&self) -> bool {
+        self.weights
+            .iter()
+            .flatten()
+            .flatten()
+            .all(|w| w.is_finite())
+    }
 }
 
 crate::controller::impl_controller!(Nnsmc);

@@ -87,6 +87,10 @@ impl<F: Real> Law<F> for PidLaw<F> {
     }
 
     fn interrupt(&mut self) {}
+
+    fn is_finite(&self) -> bool {
+        self.integral.iter().all(|i| i.is_finite())
+    }
 }
 
 crate::controller::impl_controller!(Pid);

@@ -118,6 +118,11 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
             e.break_record();
         }
     }
+
+    fn is_finite(&self) -> bool {
+        self.estimators.iter().all(EstimatorState::is_finite)
+            && self.torque.iter().all(|t| t.is_finite())
+    }
 }
 
 crate::controller::impl_controller!(Uesmc);

@@ -149,14 +149,29 @@ fn no_panic_on_bad_fields<F: Real>() {
                         "field {field} = {bad}: {:?}",
                         out.torque
                     );
-                    if !bad.is_finite() || !v.is_finite() {
-                        assert!(out.diagnostics.faults.held(), "field {field} = {bad}");
-                    }
+                    // Every one of these is beyond LIMITS: treated as a sensor fault.
+                    assert!(out.diagnostics.faults.held(), "field {field} = {bad}");
+                    assert_eq!(
+                        out.torque, first.torque,
+                        "field {field} = {bad}: not the held output"
+                    );
                 }
             }
             let after = ctrl.update(&good(2e-4));
-            assert!(after.torque.iter().all(|v| v.is_finite()));
+            assert!(
+                after
+                    .torque
+                    .iter()
+                    .all(|v| v.is_finite() && v.abs() < F::of(50.0)),
+                "{:?}",
+                after.torque
+            );
             assert!(!after.diagnostics.faults.held());
+            assert!(after
+                .diagnostics
+                .estimate
+                .iter()
+                .all(|v| v.is_finite() && v.abs() < F::of(1e3)));
         }
     }
 }
@@ -169,6 +184,81 @@ fn no_panic_and_finite_torque_on_bad_measurements_f64() {
 #[test]
 fn no_panic_and_finite_torque_on_bad_measurements_f32() {
     no_panic_on_bad_fields::<f32>();
+}
+
+/// A single absurd sample in the middle of a run (a rate of 1e36 in f32 or
+/// 1e300 in f64, which is finite) is a fault, and does not leave the
+/// estimators or the torque corrupted: the samples after it are handled as
+/// if it had not happened (found by review: before the limits, Ξ̂ overflowed
+/// to −inf and the controller held a 1e35 N·m torque forever).
+fn a_spike_does_not_corrupt<F: Real>(spike: f64) {
+    for mut ctrl in all::<F>(Preset::Corrected) {
+        let m = |k: u32, x2: f64| Measurement {
+            t: F::of(k as f64 * 1e-4),
+            x: [0.05, x2, 0.5, 0.0, 0.5 * k as f64 * 1e-4, 0.5, 0.08, 0.0].map(F::of),
+            true_disturbance: [XI_X, XI_Y].map(F::of),
+        };
+        for k in 0..200 {
+            ctrl.update(&m(k, 0.01));
+        }
+        let before = ctrl.update(&m(200, 0.01));
+        let spiked = ctrl.update(&m(201, spike));
+        assert!(spiked.diagnostics.faults.held(), "{spike}");
+        for k in 202..400 {
+            let out = ctrl.update(&m(k, 0.01));
+            assert!(
+                !out.diagnostics.faults.held(),
+                "sample {k} after the spike is held"
+            );
+            assert!(
+                out.torque
+                    .iter()
+                    .all(|t| t.is_finite() && t.abs() < F::of(50.0)),
+                "{:?}",
+                out.torque
+            );
+        }
+        let after = ctrl.update(&m(400, 0.01));
+        for i in 0..2 {
+            let (a, b) = (
+                after.diagnostics.estimate[i],
+                before.diagnostics.estimate[i],
+            );
+            assert!(
+                (a - b).abs() <= F::of(1.0) + b.abs(),
+                "estimate {i}: {b:?} -> {a:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_spike_does_not_corrupt_the_controller() {
+    a_spike_does_not_corrupt::<f32>(1e36);
+    a_spike_does_not_corrupt::<f64>(1e300);
+    a_spike_does_not_corrupt::<f64>(1e5);
+}
+
+/// reset() returns a controller to the state `new` gave it.
+#[test]
+fn reset_restores_the_initial_state() {
+    for (mut used, mut fresh) in all::<f64>(Preset::Corrected)
+        .into_iter()
+        .zip(all::<f64>(Preset::Corrected))
+    {
+        let m = |k: u32| Measurement {
+            t: k as f64 * 1e-4,
+            x: [0.1, 0.2, 0.3, 0.1, 0.0, 0.4, 0.05, 0.0],
+            true_disturbance: [XI_X, XI_Y],
+        };
+        for k in 0..100 {
+            used.update(&m(k));
+        }
+        used.reset();
+        for k in 0..10 {
+            assert_eq!(used.update(&m(k)), fresh.update(&m(k)));
+        }
+    }
 }
 
 /// A held output is the last good one.

@@ -1,7 +1,8 @@
 //! Fuzzing the controller update: 10⁶ arbitrary measurements — any bit
 //! pattern, NaN, ±inf, huge, subnormal — fed to all three controllers in f64
 //! and f32, in sequences so that bad samples land on a controller with state.
-//! Never a panic, never a non-finite torque.
+//! Never a panic, never a non-finite torque or estimate, never a torque
+//! beyond `LIMITS.torque`.
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
