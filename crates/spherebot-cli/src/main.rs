@@ -326,6 +326,13 @@ fn simulate_command(args: &SimulateArgs) -> Result<(), Failure> {
         log.rows.len(),
         path.display()
     );
+    if metrics.faults > 0 {
+        let samples = (scenario.duration / scenario.control_period).round() as u64 + 1;
+        report(&format!(
+            "warning: the controller held its output at {} of {samples} samples (a measurement NaN or beyond physical limits, or its own numbers overflowed); see faults in metrics.json",
+            metrics.faults
+        ));
+    }
     match &log.diverged {
         Some(divergence) => {
             report(&one_line(&divergence.to_string()));
@@ -346,6 +353,8 @@ fn reproduce_command(args: &ReproduceArgs) -> Result<(), Failure> {
                 )));
             }
             s.duration = d;
+            s.check_steps()
+                .map_err(|e| Failure::Error(format!("--duration: {e}")))?;
         }
         Ok(s)
     };
@@ -577,7 +586,7 @@ fn sweep_command(args: &SweepArgs) -> Result<(), Failure> {
         let s = &summary["metrics"][metric];
         let cell = |k: &str| s[k].as_f64().map_or("-".into(), |v| format!("{v:.4e}"));
         text += &format!(
-            "  {metric}: p5 {}, p50 {}, p95 {} ({} runs)\n",
+            "  {metric}: p5 {}, p50 {}, p95 {} ({} successful runs)\n",
             cell("p5"),
             cell("p50"),
             cell("p95"),
@@ -603,9 +612,10 @@ fn sweep_command(args: &SweepArgs) -> Result<(), Failure> {
 
 fn min_rate_command(args: &MinRateArgs) -> Result<(), Failure> {
     let scenario = load_scenario(&args.scenario, args.controller, args.gains)?;
-    if !(args.max_period.is_finite() && args.max_period >= scenario.step) {
+    let periods = args.max_period / scenario.step;
+    if !(args.max_period.is_finite() && periods >= 1.0 && periods <= 1e7) {
         return Err(Failure::Error(format!(
-            "--max-period: must be finite and at least the step {} s (got {})",
+            "--max-period: must be between the step {} s and 10^7 steps (got {:e})",
             scenario.step, args.max_period
         )));
     }

@@ -39,11 +39,17 @@ impl Bounds {
                 self.x1_final
             ));
         }
-        if m.max_abs_e6_after_6s.is_nan() || m.max_abs_e6_after_6s > self.e6_after_6s {
-            return Some(format!(
-                "max |e6| after 6 s = {:.3e} > {} rad/s",
-                m.max_abs_e6_after_6s, self.e6_after_6s
-            ));
+        match m.max_abs_e6_after_6s {
+            None => {
+                return Some("the run ends before 6 s: the velocity bound cannot be checked".into())
+            }
+            Some(e6) if e6.is_nan() || e6 > self.e6_after_6s => {
+                return Some(format!(
+                    "max |e6| after 6 s = {e6:.3e} > {} rad/s",
+                    self.e6_after_6s
+                ))
+            }
+            Some(_) => {}
         }
         None
     }
@@ -94,7 +100,8 @@ pub fn lowest_control_rate(scenario: &Scenario, bounds: Bounds, max_period: f64)
         });
         ok
     };
-    let k_max = ((max_period / scenario.step).floor() as u64).max(1);
+    // At most 10⁷ candidate periods (also keeps k_max + 1 from overflowing).
+    let k_max = ((max_period / scenario.step).floor().min(1e7) as u64).max(1);
     if !attempt(1) {
         return RateSearch {
             longest_period: None,

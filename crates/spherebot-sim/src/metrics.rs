@@ -77,12 +77,12 @@ pub struct Metrics {
     pub settle_x1: Option<f64>,
     /// ∫|e6| dt with e6 = x6 − θ̇d, rad.
     pub iae_e6: f64,
-    /// ∫_{t ≥ 6 s} |e6| dt, rad.
-    pub iae_e6_after_6s: f64,
+    /// ∫_{t ≥ 6 s} |e6| dt, rad; null if the run ended before 6 s.
+    pub iae_e6_after_6s: Option<f64>,
     /// e6 at the end, rad/s.
     pub e6_final: f64,
-    /// max_{t ≥ 6 s} |e6|, rad/s.
-    pub max_abs_e6_after_6s: f64,
+    /// max_{t ≥ 6 s} |e6|, rad/s; null if the run ended before 6 s.
+    pub max_abs_e6_after_6s: Option<f64>,
     /// As `settle_x1`, for |e6| ≤ 5 % of |θ̇d|, s.
     pub settle_e6: Option<f64>,
     /// x3 − x3* at the end, x3* the equilibrium angle of (16) with the TRUE Ξx, rad.
@@ -224,7 +224,8 @@ pub struct Accumulator {
     settle_x1: Settle,
     iae_e6: Iae,
     iae_e6_after: Iae,
-    max_e6_after: f64,
+    /// max |e6| since 6 s; None until a sample at t ≥ 6 s.
+    max_e6_after: Option<f64>,
     settle_e6: Settle,
     iae_x3: Iae,
     iae_x7: Iae,
@@ -254,7 +255,7 @@ impl Accumulator {
             settle_x1: Settle::default(),
             iae_e6: Iae::default(),
             iae_e6_after: Iae::default(),
-            max_e6_after: 0.0,
+            max_e6_after: None,
             settle_e6: Settle::default(),
             iae_x3: Iae::default(),
             iae_x7: Iae::default(),
@@ -287,7 +288,7 @@ impl Accumulator {
         self.iae_e6.push(t, e6);
         if t >= RAMP_START {
             self.iae_e6_after.push(t, e6);
-            self.max_e6_after = self.max_e6_after.max(e6.abs());
+            self.max_e6_after = Some(self.max_e6_after.unwrap_or(0.0).max(e6.abs()));
         }
         let band = E6_BAND_FRACTION * self.reference_velocity.abs();
         self.settle_e6.push(t, e6, band);
@@ -336,7 +337,7 @@ impl Accumulator {
             x1_max: self.x1_range.1,
             settle_x1: self.settle_x1.time(),
             iae_e6: self.iae_e6.value,
-            iae_e6_after_6s: self.iae_e6_after.value,
+            iae_e6_after_6s: self.max_e6_after.map(|_| self.iae_e6_after.value),
             e6_final: last.x[5] - self.reference_velocity,
             max_abs_e6_after_6s: self.max_e6_after,
             settle_e6: self.settle_e6.time(),
@@ -477,6 +478,31 @@ mod tests {
                 .obstacle_x1_peak,
             None
         );
+    }
+
+    /// A run that ends before the first ramp has no "after 6 s" metrics (null,
+    /// not a perfect 0).
+    #[test]
+    fn after_6s_metrics_are_null_for_a_short_run() {
+        let mut acc = Accumulator::new(0.5, true);
+        for t in samples(0.01, 1.0) {
+            let mut x = [0.0; 8];
+            x[5] = 3.0;
+            acc.push(&Row {
+                t,
+                x,
+                torque: [0.0; 2],
+                disturbance: [0.0; 2],
+                estimate: [0.0; 2],
+                pendulum_reference: [0.0; 2],
+                true_reference: [0.0; 2],
+                faults: Default::default(),
+            });
+        }
+        let m = acc.finish(0, 0, None);
+        assert_eq!(m.max_abs_e6_after_6s, None);
+        assert_eq!(m.iae_e6_after_6s, None);
+        assert!((m.iae_e6 - 2.5).abs() < 1e-9);
     }
 
     /// A signal that never leaves the band settles at the first sample.

@@ -183,7 +183,27 @@ fn section4_eccentric_torque() -> f64 {
 const SECTION4_ROLLING_FRICTION: [(f64, f64); 5] =
     [(0.0, 0.5), (6.0, 0.5), (7.0, 1.5), (13.0, 1.5), (14.0, 0.5)];
 
+/// The most integration steps a run may take (~6 min at 0.35 µs per step):
+/// a longer run is almost surely a typo in `duration` or `step`.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// The longest sensor delay, in control samples.
+pub const MAX_DELAY: u64 = 100_000;
+
 impl Scenario {
+    /// `Err(message)` when duration/step exceeds [`MAX_STEPS`] (also for a
+    /// `duration` changed after parsing, e.g. by a command-line option).
+    pub fn check_steps(&self) -> Result<(), String> {
+        let steps = self.duration / self.step;
+        if steps.is_finite() && steps <= MAX_STEPS {
+            Ok(())
+        } else {
+            Err(format!(
+                "duration / step = {steps:.3e} steps, more than the {MAX_STEPS:.0e} a run may take"
+            ))
+        }
+    }
+
     /// The simulation of section 4: the section-4 robot from x1(0) = 0.1 rad,
     /// θ̇d = 0.5 rad/s, Ξx = Ms·g·47/375, the Ξy ramps of ERRATA item 8, 20 s
     /// with RK4 step and control period 1e-4 s, UESMC with the printed gains.
@@ -594,6 +614,9 @@ impl Parser<'_> {
                 ),
             );
         }
+        if let Err(message) = s.check_steps() {
+            return self.error("duration", span(&raw.duration).or(step_span), message);
+        }
 
         if let Some(robot) = &raw.robot {
             self.robot(robot, &mut s.robot)?;
@@ -797,7 +820,17 @@ impl Parser<'_> {
             rate_resolution: self.non_negative(&k("rate_resolution"), &r.rate_resolution, 0.0)?,
             dropout_probability,
             dropout,
-            delay: self.count(&k("delay"), &r.delay, 0)? as usize,
+            delay: {
+                let delay = self.count(&k("delay"), &r.delay, 0)?;
+                if delay > MAX_DELAY {
+                    return self.error(
+                        &k("delay"),
+                        r.delay.as_ref().map(|v| v.span()),
+                        format!("must be at most {MAX_DELAY} samples (got {delay})"),
+                    );
+                }
+                delay as usize
+            },
         })
     }
 

@@ -971,11 +971,15 @@ impl SweepResult {
                     .collect(),
             ),
         );
+        // Statistics over the successful runs only: a run that diverged
+        // early has metrics of a truncated run, which would pass for good ones.
         let jsons: Vec<Option<Json>> = self
             .runs
             .iter()
+            .filter(|r| r.success)
             .map(|r| serde_json::to_value(r.metrics.as_ref()?).ok())
             .collect();
+        top.insert("metrics_over".into(), Json::from("successful runs"));
         let mut metrics = Map::new();
         for name in METRIC_NAMES {
             // Numbers only: a metric some run gives as something else

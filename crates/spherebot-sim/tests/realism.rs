@@ -164,7 +164,8 @@ fn uesmc_tolerates_a_20_percent_shell_mismatch() {
         let (log, m) = simulate_with_metrics::<f64>(&corrected_with_model(edit));
         assert!(log.diverged.is_none(), "{:?}", log.diverged);
         assert!(m.x1_final.abs() < 5e-3, "x1(20) = {}", m.x1_final);
-        assert!(m.max_abs_e6_after_6s < 0.5, "{}", m.max_abs_e6_after_6s);
+        let e6 = m.max_abs_e6_after_6s.expect("a 20 s run reaches 6 s");
+        assert!(e6 < 0.5, "{e6}");
     }
 }
 

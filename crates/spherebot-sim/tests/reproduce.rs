@@ -26,11 +26,11 @@ fn corrected_uesmc_beats_the_baselines_where_the_paper_says() {
     let pid = &find(&runs, ControllerKind::Pid, p).metrics;
     eprintln!("iae_x1: uesmc {} pid {}", u.iae_x1, pid.iae_x1);
     eprintln!(
-        "iae_e6_after_6s: uesmc {} pid {}",
+        "iae_e6_after_6s: uesmc {:?} pid {:?}",
         u.iae_e6_after_6s, pid.iae_e6_after_6s
     );
     eprintln!(
-        "max_abs_e6_after_6s: uesmc {} nnsmc {}",
+        "max_abs_e6_after_6s: uesmc {:?} nnsmc {:?}",
         u.max_abs_e6_after_6s, n.max_abs_e6_after_6s
     );
     eprintln!(
@@ -38,8 +38,8 @@ fn corrected_uesmc_beats_the_baselines_where_the_paper_says() {
         u.iae_xi_x_err, n.iae_xi_x_err
     );
     assert!(u.iae_x1 < pid.iae_x1);
-    assert!(u.iae_e6_after_6s < pid.iae_e6_after_6s);
-    assert!(u.max_abs_e6_after_6s < n.max_abs_e6_after_6s);
+    assert!(u.iae_e6_after_6s.unwrap() < pid.iae_e6_after_6s.unwrap());
+    assert!(u.max_abs_e6_after_6s.unwrap() < n.max_abs_e6_after_6s.unwrap());
     assert!(u.iae_xi_x_err.unwrap() < n.iae_xi_x_err.unwrap());
     assert_eq!(pid.iae_xi_x_err, None);
 

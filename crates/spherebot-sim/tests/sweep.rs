@@ -370,7 +370,9 @@ fn a_diverging_run_is_a_failed_row_and_the_sweep_completes() {
     assert_eq!(failures.len(), 1);
     assert!(failures.keys().next().unwrap().starts_with("diverged: x3"));
     let iae = &j["metrics"]["iae_x1"];
-    assert_eq!(iae["count"], 4);
+    // Statistics are over the 3 successful runs only.
+    assert_eq!(iae["count"], 3);
+    assert_eq!(j["metrics_over"], "successful runs");
     let (p5, p50, p95) = (
         iae["p5"].as_f64().unwrap(),
         iae["p50"].as_f64().unwrap(),
