@@ -613,7 +613,7 @@ fn sweep_command(args: &SweepArgs) -> Result<(), Failure> {
 fn min_rate_command(args: &MinRateArgs) -> Result<(), Failure> {
     let scenario = load_scenario(&args.scenario, args.controller, args.gains)?;
     let periods = args.max_period / scenario.step;
-    if !(args.max_period.is_finite() && periods >= 1.0 && periods <= 1e7) {
+    if !(args.max_period.is_finite() && (1.0..=1e7).contains(&periods)) {
         return Err(Failure::Error(format!(
             "--max-period: must be between the step {} s and 10^7 steps (got {:e})",
             scenario.step, args.max_period
