@@ -53,6 +53,12 @@ pub struct Limits {
     pub torque: f64,
 }
 
+/// True when every value is finite (branch-free, so it vectorises).
+#[inline]
+pub(crate) fn all_finite<F: Real>(values: &[F]) -> bool {
+    values.iter().fold(true, |ok, v| ok & v.is_finite())
+}
+
 /// The limits every controller applies.
 pub const LIMITS: Limits = Limits {
     time: 1e9,
@@ -63,19 +69,16 @@ pub const LIMITS: Limits = Limits {
 
 /// True when every field of `m` is finite and within [`LIMITS`].
 fn plausible<F: Real>(m: &Measurement<F>) -> bool {
-    let within = |v: F, limit: f64| v.is_finite() && v.abs() <= F::of(limit);
-    within(m.t, LIMITS.time)
-        && m.x.iter().enumerate().all(|(i, v)| {
-            within(
-                *v,
-                if i % 2 == 0 {
-                    LIMITS.angle
-                } else {
-                    LIMITS.rate
-                },
-            )
-        })
-        && m.true_disturbance.iter().all(|v| within(*v, LIMITS.torque))
+    // |v| ≤ limit is false for NaN and ±inf too; `&` rather than `&&` keeps
+    // the comparisons branch-free.
+    let (angle, rate) = (F::of(LIMITS.angle), F::of(LIMITS.rate));
+    let x = &m.x;
+    let mut ok = m.t.abs() <= F::of(LIMITS.time);
+    for i in 0..4 {
+        ok &= (x[2 * i].abs() <= angle) & (x[2 * i + 1].abs() <= rate);
+    }
+    let torque = F::of(LIMITS.torque);
+    ok & (m.true_disturbance[0].abs() <= torque) & (m.true_disturbance[1].abs() <= torque)
 }
 
 impl Faults {
@@ -222,9 +225,10 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     let out = law.step(fixed, m);
     let d = &out.diagnostics;
     let limit = F::of(LIMITS.torque);
-    let finite_output = out.torque.iter().all(|v| v.is_finite() && v.abs() <= limit)
-        && d.estimate.iter().all(|v| v.is_finite())
-        && d.sliding.iter().all(|v| v.is_finite())
+    let finite_output = (out.torque[0].abs() <= limit)
+        & (out.torque[1].abs() <= limit)
+        & all_finite(&d.estimate)
+        & all_finite(&d.sliding)
         && law.is_finite();
     if !finite_output {
         *law = backup;

@@ -186,13 +186,14 @@ impl<F: Real> EstimatorState<F> {
 
     /// True when every number of the state is finite.
     pub fn is_finite(&self) -> bool {
-        let ok = |v: &[F]| v.iter().all(|x| x.is_finite());
-        ok(&self.target_f)
-            && ok(&self.gain_f)
-            && ok(&[self.p, self.q, self.estimate])
-            && self
-                .previous
-                .is_none_or(|s| ok(&s.rates) && ok(&s.drift) && ok(&s.gain))
+        use crate::controller::all_finite;
+        let [t0, t1] = self.target_f;
+        let [g0, g1] = self.gain_f;
+        let now = all_finite(&[t0, t1, g0, g1, self.p, self.q, self.estimate]);
+        now & self.previous.is_none_or(|s| {
+            let ([r0, r1], [d0, d1], [h0, h1]) = (s.rates, s.drift, s.gain);
+            all_finite(&[r0, r1, d0, d1, h0, h1])
+        })
     }
 }
 

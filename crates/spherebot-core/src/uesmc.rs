@@ -120,8 +120,9 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
     }
 
     fn is_finite(&self) -> bool {
-        self.estimators.iter().all(EstimatorState::is_finite)
-            && self.torque.iter().all(|t| t.is_finite())
+        self.estimators[0].is_finite()
+            & self.estimators[1].is_finite()
+            & crate::controller::all_finite(&self.torque)
     }
 }
 
