@@ -4,6 +4,9 @@
 //! computes physics. Every error is one line `error: ...` on stderr with exit
 //! code 1; a run that diverged still writes its CSV and exits with code 2.
 
+// The doc comments below are clap's help text, where [sensor] means a TOML table.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
+
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::error::ErrorKind;
 use clap::{Args, Parser, Subcommand};
