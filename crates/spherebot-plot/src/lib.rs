@@ -16,6 +16,7 @@
 //! is needed or read. Non-finite samples, and samples beyond ±1e12, are
 //! skipped (the line is broken there); axis ranges come from the data.
 
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
@@ -194,6 +195,42 @@ pub fn write_section5_figures(
         dir,
         [(&fig10, zoom_range), (&fig11, full_range)].into_iter(),
     )
+}
+
+/// A linear f64 axis whose ticks are the whole multiples of plotters' tick
+/// step inside the range. (plotters 0.3.7 builds its ticks by repeated
+/// addition and can drop the last one, e.g. 3.4 on [2.42, 3.55].)
+pub(crate) struct Axis(RangedCoordf64);
+
+impl Axis {
+    pub(crate) fn new((lo, hi): (f64, f64)) -> Self {
+        Axis(RangedCoordf64::from(lo..hi))
+    }
+}
+
+impl Ranged for Axis {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.0.map(value, limit)
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        let points = self.0.key_points(hint);
+        let [a, b, ..] = points[..] else {
+            return points;
+        };
+        let step = b - a;
+        let range = self.0.range();
+        let first = (range.start / step - 1e-9).ceil() as i64;
+        let last = (range.end / step + 1e-9).floor() as i64;
+        (first..=last).map(|k| k as f64 * step).collect()
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.0.range()
+    }
 }
 
 // ---------------------------------------------------------------- font
@@ -685,7 +722,7 @@ fn draw_panel<DB: DrawingBackend>(
         .margin_bottom(4)
         .x_label_area_size(50)
         .y_label_area_size(86)
-        .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
+        .build_cartesian_2d(Axis::new(x_range), Axis::new(y_range))
         .map_err(err)?;
 
     let x_step = tick_step(x_range, X_TICKS);

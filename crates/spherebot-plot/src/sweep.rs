@@ -10,9 +10,9 @@
 //! largest value. Non-finite values and values beyond ±1e12 are left out
 //! (the caption says how many).
 
-use super::{guarded, one_line, register_bundled_font, tick_label, tick_step, usable, FAMILY};
-use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
-use plotters::coord::types::RangedCoordf64;
+use super::{
+    guarded, one_line, register_bundled_font, tick_label, tick_step, usable, Axis, FAMILY,
+};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use spherebot_sim::sweep::SweepResult;
@@ -232,42 +232,6 @@ fn bin(values: &[(f64, bool)]) -> ((f64, f64), Vec<(u32, u32)>) {
         }
     }
     ((lo, hi), bins)
-}
-
-/// A linear f64 axis whose ticks are the whole multiples of plotters' tick
-/// step inside the range. (plotters 0.3.7 builds its ticks by repeated
-/// addition and can drop the last one, e.g. 3.4 on [2.42, 3.55].)
-struct Axis(RangedCoordf64);
-
-impl Axis {
-    fn new((lo, hi): (f64, f64)) -> Self {
-        Axis(RangedCoordf64::from(lo..hi))
-    }
-}
-
-impl Ranged for Axis {
-    type FormatOption = DefaultFormatting;
-    type ValueType = f64;
-
-    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
-        self.0.map(value, limit)
-    }
-
-    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
-        let points = self.0.key_points(hint);
-        let [a, b, ..] = points[..] else {
-            return points;
-        };
-        let step = b - a;
-        let range = self.0.range();
-        let first = (range.start / step - 1e-9).ceil() as i64;
-        let last = (range.end / step + 1e-9).floor() as i64;
-        (first..=last).map(|k| k as f64 * step).collect()
-    }
-
-    fn range(&self) -> std::ops::Range<f64> {
-        self.0.range()
-    }
 }
 
 fn font(size: f64) -> TextStyle<'static> {
