@@ -104,9 +104,6 @@ pub struct Diagnostics<F> {
     pub estimate: [F; 2],
     /// Pendulum references (x3d, x7d) of (16), rad.
     pub pendulum_reference: [F; 2],
-    /// The equivalent controls of (20) in multiplied form, β_i·ⁱτ_eq for
-    /// i = 1..4 (finite even where β_i = 0; zero for PID).
-    pub equivalent: [F; 4],
     /// Guards that fired.
     pub faults: Faults,
 }
@@ -177,12 +174,15 @@ impl<F: Real> ControllerConfig<F> {
         Ok(())
     }
 
-    /// θ̇d per channel: 0 for Σ_X (x2d = 0), θ̇d for Σ_Y (x6d = θ̇d).
-    pub(crate) fn channel_velocity(&self, channel: usize) -> F {
+    /// The shell reference of (16) at time `t`, (angle, rate): (x1d, x2d) =
+    /// (0, 0) for Σ_X, (x5d, x6d) = (θ̇d·t, θ̇d) for Σ_Y. Σ_X's is the constant
+    /// zero, so that its errors cost no arithmetic.
+    #[inline]
+    pub(crate) fn shell_reference(&self, channel: usize, t: F) -> [F; 2] {
         if channel == 0 {
-            F::zero()
+            [F::zero(); 2]
         } else {
-            self.shell_velocity
+            [self.shell_velocity * t, self.shell_velocity]
         }
     }
 }
@@ -305,8 +305,6 @@ impl<F: Real> Output<F> {
         d.sliding[ch] = law.surface;
         d.estimate[ch] = estimate;
         d.pendulum_reference[ch] = reference;
-        d.equivalent[2 * ch] = law.equivalent[0];
-        d.equivalent[2 * ch + 1] = law.equivalent[1];
         d.faults.asin_clamp[ch] = clamped;
     }
 }

@@ -115,8 +115,8 @@ impl<F: Real> Law<F> for NnsmcLaw<F> {
                 F::zero()
             };
             let (reference, clamped) = sub.equilibrium_angle(xi_hat);
-            let errors = ChannelErrors::of(&m.x, o, m.t, c.channel_velocity(ch), reference);
-            let law = sliding_law(&gains, &errors, &t, d_hat);
+            let errors = ChannelErrors::of(&m.x, o, c.shell_reference(ch, m.t), reference);
+            let law = sliding_law(&gains, &errors, &t, lumped);
             // (31a–d): dŴ/dt = η S φ, over one sample.
             for (row, weights) in w.iter_mut().enumerate() {
                 let rate = c.gains.eta[2 * ch + row] * law.surface * c.period;

@@ -65,7 +65,7 @@ impl<F: Real> Law<F> for PidLaw<F> {
             let sub = fixed.mass.subsystem([l.balance, l.velocity][ch]);
             let xi = m.true_disturbance[ch];
             let (reference, clamped) = sub.equilibrium_angle(xi);
-            let e = ChannelErrors::of(&m.x, 4 * ch, m.t, c.channel_velocity(ch), reference);
+            let e = ChannelErrors::of(&m.x, 4 * ch, c.shell_reference(ch, m.t), reference);
             let error = e.shell + e.pendulum;
             let rate = e.shell_rate + e.pendulum_rate;
             let candidate = self.integral[ch] + error * c.period;

@@ -32,10 +32,10 @@ pub fn projected_lengths_sc<F: Real>(
 ) -> ProjectedLengths<F> {
     let s = sin_zeta * sin_gamma;
     // 1 − s² ≥ 1 − max(sin²) > 0 for angles inside (−π/2, π/2).
-    let inv_n = F::one() / (F::one() - s * s).square_root();
+    let l_over_n = length / (F::one() - s * s).square_root();
     ProjectedLengths {
-        velocity: length * cos_zeta * inv_n,
-        balance: length * cos_gamma * inv_n,
+        velocity: l_over_n * cos_zeta,
+        balance: l_over_n * cos_gamma,
     }
 }
 

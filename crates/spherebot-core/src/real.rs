@@ -103,10 +103,17 @@ mod avr_libc {
 /// sign(v) with sign(0) = 0 (and sign(NaN) = 0), as used by the switching terms of (28)/(29).
 #[inline]
 pub fn sign<F: Real>(v: F) -> F {
+    scaled_sign(F::one(), v)
+}
+
+/// k·sign(v), chosen rather than multiplied (a multiply is a subroutine on
+/// an 8-bit microcontroller).
+#[inline]
+pub fn scaled_sign<F: Real>(k: F, v: F) -> F {
     if v > F::zero() {
-        F::one()
+        k
     } else if v < F::zero() {
-        -F::one()
+        -k
     } else {
         F::zero()
     }
@@ -117,9 +124,22 @@ pub fn sign<F: Real>(v: F) -> F {
 /// Uses only [`Real::exponential`] (avr-libc has no `expm1`): for |z| < 0.01
 /// the series 1 + z/2 + z²/6 + z³/24 + z⁴/120 (remainder < |z|⁵/720 < 1.4e-13); above, the
 /// quotient, whose cancellation costs at most ε/|z| (2e-14 in f64, 1.2e-5 in f32).
+///
+/// For z below ln(2⁻²⁵) ≈ −17.3 in f32 (ln(2⁻⁵⁴) ≈ −37.4 in f64), eᶻ is less
+/// than half the spacing of floats just below 1, so eᶻ − 1 rounds to −1 and
+/// the quotient is −1/z bit for bit: the exponential is skipped (it is the
+/// dearest call of the estimator on a microcontroller, and with the paper's
+/// gains z = −ΓPT is about −100 once P has built up).
 #[inline]
 pub fn phi1<F: Real>(z: F) -> F {
-    if z.abs() < F::of(0.01) {
+    let negligible = if F::epsilon() > F::of(1e-10) {
+        F::of(-17.5)
+    } else {
+        F::of(-37.5)
+    };
+    if z < negligible {
+        -F::one() / z
+    } else if z.abs() < F::of(0.01) {
         F::one()
             + z * (F::of(0.5)
                 + z * (F::of(1.0 / 6.0) + z * (F::of(1.0 / 24.0) + z * F::of(1.0 / 120.0))))
@@ -148,6 +168,20 @@ mod tests {
                 phi1(z as f32)
             );
         }
+    }
+
+    /// Past the cut, −1/z equals the quotient (eᶻ − 1)/z bit for bit.
+    #[test]
+    fn phi1_skips_only_a_negligible_exponential() {
+        for &z in &[-17.6f32, -18.0, -25.0, -100.0, -3.0e4] {
+            assert_eq!(phi1(z), (z.exp() - 1.0) / z, "f32 z={z}");
+        }
+        for &z in &[-37.6f64, -38.0, -60.0, -250.0, -1.0e6] {
+            assert_eq!(phi1(z), (z.exp() - 1.0) / z, "f64 z={z}");
+        }
+        // Just above the cut the exponential still counts.
+        assert_ne!(f32::exp(-17.0) - 1.0, -1.0);
+        assert_ne!(f64::exp(-37.0) - 1.0, -1.0);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use crate::gains::ChannelGains;
 use crate::model::ExplicitTerms;
-use crate::real::{sign, Real};
+use crate::real::{scaled_sign, Real};
 
 /// The tracking errors (15) of one subsystem and their rates.
 ///
@@ -25,13 +25,14 @@ pub struct ChannelErrors<F> {
 
 impl<F: Real> ChannelErrors<F> {
     /// Errors of the channel whose states start at `x[offset]` (0 for Σ_X, 4 for
-    /// Σ_Y), for the ramp reference (v·t, v) of the shell and the pendulum angle
+    /// Σ_Y), for the shell reference `shell_reference` = (angle, rate) (the
+    /// ramp (θ̇d·t, θ̇d) for Σ_Y, zero for Σ_X) and the pendulum angle
     /// reference `pendulum_reference` of (16).
     #[inline]
-    pub fn of(x: &[F], offset: usize, t: F, velocity: F, pendulum_reference: F) -> Self {
+    pub fn of(x: &[F], offset: usize, shell_reference: [F; 2], pendulum_reference: F) -> Self {
         Self {
-            shell: x[offset] - velocity * t,
-            shell_rate: x[offset + 1] - velocity,
+            shell: x[offset] - shell_reference[0],
+            shell_rate: x[offset + 1] - shell_reference[1],
             pendulum: x[offset + 2] - pendulum_reference,
             pendulum_rate: x[offset + 3],
         }
@@ -47,21 +48,19 @@ pub struct SlidingLaw<F> {
     pub pendulum_surface: F,
     /// Sx / Sy of (21): λ_shell S_shell + λ_pendulum S_pendulum.
     pub surface: F,
-    /// β_i·ⁱτ_eq of (20) for the shell and the pendulum row.
-    pub equivalent: [F; 2],
     /// τ of (29).
     pub torque: F,
 }
 
 /// The hierarchical sliding-mode law (18), (21), (29) for one subsystem.
 ///
-/// `compensation` = (d1, d2) is the estimate of the disturbance terms
-/// (h1Ξ̂, h2Ξ̂) of (20): from the UE for UESMC, from the networks for NNSMC.
-/// (29) is used multiplied out, because 1/β1 in (20) is singular where
-/// cos q = L/R (ERRATA):
+/// `compensation` = λ1d1 + λ2d2 weighs the estimate (d1, d2) of the
+/// disturbance terms (h1Ξ, h2Ξ) of (20): (λ1h1 + λ2h2)Ξ̂ from the UE for
+/// UESMC, the networks' outputs for NNSMC. (29) is used multiplied out,
+/// because 1/β1 in (20) is singular where cos q = L/R (ERRATA):
 ///
 /// ```text
-/// τ = (λ1(−c1ė1 − f1 − d1) + λ2(−c2ė3 − f2 − d2) − k1 sgn S − k2 S) / (λ1β1 + λ2β2)
+/// τ = (−λ1(c1ė1 + f1) − λ2(c2ė3 + f2) − (λ1d1 + λ2d2) − k1 sgn S − k2 S) / (λ1β1 + λ2β2)
 /// ```
 ///
 /// Then Ṡ = λ1(h1Ξ − d1) + λ2(h2Ξ − d2) − k1 sgn S − k2 S, the identity of the proof (30).
@@ -70,24 +69,23 @@ pub fn sliding_law<F: Real>(
     gains: &ChannelGains<F>,
     errors: &ChannelErrors<F>,
     terms: &ExplicitTerms<F>,
-    compensation: [F; 2],
+    compensation: F,
 ) -> SlidingLaw<F> {
     let g = gains;
     let e = errors;
     let shell_surface = g.c_shell * e.shell + e.shell_rate;
     let pendulum_surface = g.c_pendulum * e.pendulum + e.pendulum_rate;
     let surface = g.lambda_shell * shell_surface + g.lambda_pendulum * pendulum_surface;
-    let eq_shell = -g.c_shell * e.shell_rate - terms.f1 - compensation[0];
-    let eq_pendulum = -g.c_pendulum * e.pendulum_rate - terms.f2 - compensation[1];
-    let numerator = g.lambda_shell * eq_shell + g.lambda_pendulum * eq_pendulum
-        - g.k_switch * sign(surface)
-        - g.k_linear * surface;
+    let equivalent = g.lambda_shell * (g.c_shell * e.shell_rate + terms.f1)
+        + g.lambda_pendulum * (g.c_pendulum * e.pendulum_rate + terms.f2)
+        + compensation;
+    let switching = scaled_sign(g.k_switch, surface);
+    let numerator = -(equivalent + g.k_linear * surface) - switching;
     let denominator = g.lambda_shell * terms.beta1 + g.lambda_pendulum * terms.beta2;
     SlidingLaw {
         shell_surface,
         pendulum_surface,
         surface,
-        equivalent: [eq_shell, eq_pendulum],
         torque: numerator / denominator,
     }
 }

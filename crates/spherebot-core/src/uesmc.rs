@@ -96,9 +96,10 @@ impl<F: Real> Law<F> for UesmcLaw<F> {
             est.observe(&fixed.estimators[ch], rates, &t, self.torque[ch]);
             let xi_hat = est.estimate();
             let (reference, clamped) = sub.equilibrium_angle(xi_hat);
-            let errors = ChannelErrors::of(&m.x, o, m.t, c.channel_velocity(ch), reference);
-            let law = sliding_law(&gains, &errors, &t, [t.h1 * xi_hat, t.h2 * xi_hat]);
+            let errors = ChannelErrors::of(&m.x, o, c.shell_reference(ch, m.t), reference);
+            // λ1h1 + λ2h2: weighs Ξ̂ in (29) and S in (27).
             let coupling = gains.lambda_shell * t.h1 + gains.lambda_pendulum * t.h2;
+            let law = sliding_law(&gains, &errors, &t, coupling * xi_hat);
             est.commit(
                 &fixed.estimators[ch],
                 rates,

@@ -97,14 +97,11 @@ fn sliding_law_gives_the_reaching_dynamics_of_the_proof() {
             pendulum: q - 0.1,
             pendulum_rate: qd,
         };
-        let law = sliding_law(
-            &g.balance,
-            &e,
-            &terms,
-            [terms.h1 * xi_hat, terms.h2 * xi_hat],
-        );
-        let (pdd, qdd) = terms.accelerations(law.torque, xi);
         let b = &g.balance;
+        let compensation =
+            b.lambda_shell * terms.h1 * xi_hat + b.lambda_pendulum * terms.h2 * xi_hat;
+        let law = sliding_law(b, &e, &terms, compensation);
+        let (pdd, qdd) = terms.accelerations(law.torque, xi);
         let s_dot =
             b.lambda_shell * (b.c_shell * pd + pdd) + b.lambda_pendulum * (b.c_pendulum * qd + qdd);
         let expected = -b.k_switch * law.surface.signum() - b.k_linear * law.surface

@@ -15,6 +15,7 @@
  *
  * Environment: HARNESS_MCU (simavr model, default atmega328p; atmega1284p
  * has the same core timing and I/O map, for images too big for the 328P),
+ * HARNESS_SAMPLES=1 prints the cycles of every update ("sample NAME K CYCLES").
  * HARNESS_PROFILE=FILE (per-address cycles while PB5 is high, for
  * profile.py), HARNESS_LOG (simavr log level).
  *
@@ -302,6 +303,9 @@ int main(int argc, char **argv)
 		}
 		pos += 8 * n;
 		segments++;
+		if (getenv("HARNESS_SAMPLES")) /* per-sample cycles, in recorded order */
+			for (int j = 0; j < n; j++)
+				printf("sample %s %d %llu\n", name, exp_rows[first + j].k, (unsigned long long)cyc[j]);
 		qsort(cyc, n, sizeof cyc[0], cmp_u64);
 		uint64_t med = n % 2 ? cyc[n / 2] : (cyc[n / 2 - 1] + cyc[n / 2]) / 2;
 		printf("%-6s %3s %8s %8s %8s %9s %9s %7s %7s %12s %12s\n", "ctrl", "n", "min", "median", "max",
