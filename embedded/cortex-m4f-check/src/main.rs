@@ -1,14 +1,19 @@
 //! A bare Cortex-M4F image (thumbv7em-none-eabihf) that runs UESMC, NNSMC
 //! and PID updates over the recorded measurements, to prove that the core
-//! builds and links without std, alloc or a runtime crate, and to measure
-//! its code size. It is linked, not flashed: `_start` is the entry, there
-//! is no vector table or memory map.
+//! builds and links without std, alloc or a runtime crate, to measure its
+//! code size, and to count what one update costs on this instruction set.
+//! It is linked, not flashed: `_start` is the entry, there is no vector
+//! table or memory map.
+//!
+//! `count.py` runs [`spherebot_bench`] on an emulated Cortex-M4 (unicorn)
+//! and counts the instructions executed between the [`spherebot_mark`]
+//! calls that bracket each update.
 #![no_std]
 #![no_main]
 
 use core::hint::black_box;
 use core::panic::PanicInfo;
-use spherebot_core::controller::{Controller, ControllerConfig, Measurement};
+use spherebot_core::controller::{Controller, ControllerConfig, Measurement, Output};
 use spherebot_core::{GainSet, Nnsmc, ParamError, Pid, Preset};
 
 include!("../../avr-bench/src/recorded.rs");
@@ -44,12 +49,76 @@ fn replay<C: Controller<f32>>(build: fn(ControllerConfig<f32>) -> Result<C, Para
     sum
 }
 
+/// Called before and after each benchmarked update: the emulator counts
+/// the instructions between two calls.
+#[no_mangle]
+#[inline(never)]
+pub extern "C" fn spherebot_mark() {
+    black_box(());
+}
+
+/// Builds controller `kind` (0 UESMC, 1 NNSMC, 2 PID; paper gains, T =
+/// `RECORDED_PERIOD`), runs it on every recorded sample with each update
+/// bracketed by [`spherebot_mark`], writes τx, τy of sample k to
+/// `torques[2k]`, `torques[2k + 1]` and returns the number of samples (0
+/// for an unknown kind or a configuration error). Kind 3 runs the same
+/// brackets around no update, `RECORDED_LEN` times: the cost the counter
+/// subtracts.
+///
+/// # Safety
+/// `torques` must be valid for `2 * RECORDED_LEN` writes.
+#[no_mangle]
+pub unsafe extern "C" fn spherebot_bench(kind: u32, torques: *mut f32) -> u32 {
+    match kind {
+        0 => timed(spherebot_core::Uesmc::new, torques),
+        1 => timed(Nnsmc::new, torques),
+        2 => timed(Pid::new, torques),
+        3 => {
+            for s in &RECORDED {
+                let m = black_box(measurement(s));
+                spherebot_mark();
+                black_box((&m, Output::<f32>::default()));
+                spherebot_mark();
+            }
+            RECORDED_LEN as u32
+        }
+        _ => 0,
+    }
+}
+
+/// The bracketed replay of [`spherebot_bench`] for one controller.
+#[inline(never)]
+unsafe fn timed<C: Controller<f32>>(
+    build: fn(ControllerConfig<f32>) -> Result<C, ParamError>,
+    torques: *mut f32,
+) -> u32 {
+    let config = ControllerConfig::section4(GainSet::preset(Preset::Paper), RECORDED_PERIOD);
+    let Ok(mut ctrl) = build(config) else {
+        return 0;
+    };
+    for (k, s) in RECORDED.iter().enumerate() {
+        let m = black_box(measurement(s));
+        spherebot_mark();
+        let out = black_box(ctrl.update(&m));
+        spherebot_mark();
+        // SAFETY: the caller provides 2 * RECORDED_LEN slots.
+        unsafe {
+            torques.add(2 * k).write_volatile(out.torque[0]);
+            torques.add(2 * k + 1).write_volatile(out.torque[1]);
+        }
+    }
+    RECORDED_LEN as u32
+}
+
 /// The entry point.
 #[no_mangle]
 pub extern "C" fn _start() -> ! {
     black_box(replay(spherebot_core::Uesmc::new));
     black_box(replay(Nnsmc::new));
     black_box(replay(Pid::new));
+    let mut torques = [0.0; 2 * RECORDED_LEN];
+    // SAFETY: `torques` has 2 * RECORDED_LEN slots.
+    black_box(unsafe { spherebot_bench(black_box(0), torques.as_mut_ptr()) });
     loop {
         core::hint::spin_loop();
     }

@@ -1,0 +1,177 @@
+#!/usr/bin/env python3
+"""What one controller update costs on a Cortex-M4F, counted on its instruction set.
+
+usage: count.py IMAGE.elf EXPECTED.txt [TOLERANCE_NM]
+
+Loads the bare image built from this crate into the unicorn emulator
+(Cortex-M4 model with its FPv4-SP FPU), calls `spherebot_bench(kind,
+torques)` for UESMC, NNSMC and PID, and counts every instruction executed
+between the two `spherebot_mark` calls that bracket each update (the
+same brackets around no update subtracted). Per controller it prints min / median
+/ max instructions and cycles per update, and checks the torques against
+the host f32 controller's (EXPECTED.txt from embedded/expect: same libm,
+same IEEE single arithmetic, so they should agree bit for bit; the
+tolerance, 1e-5 N m by default, is the AVR harness's).
+
+Instructions are exact. Cycles are an estimate: each instruction is charged
+its cost from the Cortex-M4 Technical Reference Manual (section 3.3) and
+the FPU's (FPv4-SP, section 7.2), with zero-wait-state memory, a pipeline
+refill of 2 cycles after every taken branch or write to pc, and no credit
+for pipelined neighbouring loads or stores. A real chip with flash wait
+states (an nRF52840 at 64 MHz has none for cached code; an STM32F4 at
+168 MHz has 5 without its ART accelerator) runs slower than this.
+
+Exit status: 0 when every torque is within the tolerance, 1 otherwise.
+Needs `pip install unicorn capstone`.
+"""
+import statistics
+import struct
+import sys
+
+import capstone
+import unicorn
+from unicorn import arm_const as arm
+
+EMPTY = 3
+KINDS = [(EMPTY, "empty"), (0, "UESMC"), (1, "NNSMC"), (2, "PID")]
+RAM, RAM_SIZE = 0x2000_0000, 0x4_0000  # stack and the torque buffer
+STOP = 0x0F00_0000  # return address of spherebot_bench: the emulation ends there
+REFILL = 2  # pipeline refill after a taken branch, cycles (TRM: 1 to 3)
+
+
+def elf(path):
+    """PT_LOAD segments (vaddr, bytes) and the function symbols {name: addr}."""
+    d = open(path, "rb").read()
+    if d[:4] != b"\x7fELF" or d[4] != 1:
+        sys.exit(f"count.py: {path} is not a 32-bit ELF")
+    phoff, shoff = struct.unpack_from("<II", d, 0x1C)
+    phnum, shentsize, shnum = struct.unpack_from("<HHH", d, 0x2C)
+    segs = []
+    for i in range(phnum):
+        p_type, off, vaddr, _, filesz, memsz, _, _ = struct.unpack_from("<8I", d, phoff + 32 * i)
+        if p_type == 1:
+            segs.append((vaddr, d[off : off + filesz] + bytes(memsz - filesz)))
+    sections = [struct.unpack_from("<10I", d, shoff + shentsize * i) for i in range(shnum)]
+    syms = {}
+    for s in sections:
+        if s[1] != 2:  # SHT_SYMTAB
+            continue
+        strtab = sections[s[6]]
+        for j in range(s[5] // 16):
+            name, value, _, info, _, _ = struct.unpack_from("<IIIBBH", d, s[4] + 16 * j)
+            if info & 0xF == 2:  # STT_FUNC
+                start = strtab[4] + name
+                syms[d[start : d.index(b"\0", start)].decode()] = value & ~1
+    return segs, syms
+
+
+def cycles_of(insn):
+    """Cycles of one executed instruction, without the refill of a taken branch."""
+    m = insn.mnemonic.split(".")[0]
+    ops = insn.op_str
+    regs = ops.count(",") + 1 if "{" in ops else 1
+    if m in ("vdiv", "vsqrt"):
+        return 14
+    if m in ("vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms"):
+        return 3
+    if m in ("vldr", "vstr"):
+        return 2
+    if m in ("vpush", "vpop", "vldm", "vldmia", "vldmdb", "vstm", "vstmia", "vstmdb"):
+        return 1 + regs
+    if m in ("push", "pop", "ldm", "ldmia", "ldmdb", "stm", "stmia", "stmdb"):
+        return 1 + regs
+    if m in ("ldrd", "strd"):
+        return 3
+    if m.startswith("ldr") or m.startswith("str"):
+        return 2
+    if m in ("sdiv", "udiv"):
+        return 12  # 2 to 12, data dependent: the worst case
+    return 1
+
+
+def main():
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
+    image, expected_path = sys.argv[1], sys.argv[2]
+    tolerance = float(sys.argv[3]) if len(sys.argv) > 3 else 1e-5
+    segs, syms = elf(image)
+    for name in ("spherebot_bench", "spherebot_mark"):
+        if name not in syms:
+            sys.exit(f"count.py: {image} has no symbol {name}")
+    expected = {}
+    for line in open(expected_path):
+        f = line.split()
+        if len(f) == 6:
+            expected.setdefault(f[0], []).append(
+                [struct.unpack("<f", bytes.fromhex(h)[::-1])[0] for h in f[2:4]]
+            )
+
+    md = capstone.Cs(capstone.CS_ARCH_ARM, capstone.CS_MODE_THUMB | capstone.CS_MODE_MCLASS)
+    decoded = {}
+    failed = False
+    print("Cortex-M4F (unicorn), one update: instructions exact, cycles estimated (see count.py)")
+    print(f"{'ctrl':6} {'n':>3} {'instr min':>9} {'median':>7} {'max':>7} {'cyc min':>8} {'median':>7} {'max':>7} {'max|d|':>10}")
+    for kind, name in KINDS:
+        mu = unicorn.Uc(unicorn.UC_ARCH_ARM, unicorn.UC_MODE_THUMB | unicorn.UC_MODE_MCLASS)
+        mu.ctl_set_cpu_model(arm.UC_CPU_ARM_CORTEX_M4)
+        for vaddr, data in segs:
+            base, end = vaddr & ~0xFFF, (vaddr + len(data) + 0xFFF) & ~0xFFF
+            mu.mem_map(base, end - base)
+            mu.mem_write(vaddr, data)
+        mu.mem_map(RAM, RAM_SIZE)
+        mu.mem_map(STOP, 0x1000)
+        torques = RAM + RAM_SIZE - 0x1000
+        count = {"insn": 0, "cyc": 0, "last": None}
+        marks = []
+
+        def hook(uc, addr, size, _):
+            last = count["last"]
+            if last is not None and addr != last[0] + last[1]:
+                count["cyc"] += REFILL
+            if addr == syms["spherebot_mark"]:
+                marks.append((count["insn"], count["cyc"]))
+            key = addr
+            if key not in decoded:
+                insn = next(md.disasm(bytes(uc.mem_read(addr, size)), addr), None)
+                decoded[key] = cycles_of(insn) if insn else 1
+            count["insn"] += 1
+            count["cyc"] += decoded[key]
+            count["last"] = (addr, size)
+
+        mu.hook_add(unicorn.UC_HOOK_CODE, hook)
+        mu.reg_write(arm.UC_ARM_REG_SP, torques - 0x100)
+        mu.reg_write(arm.UC_ARM_REG_R0, kind)
+        mu.reg_write(arm.UC_ARM_REG_R1, torques)
+        mu.reg_write(arm.UC_ARM_REG_LR, STOP | 1)
+        mu.emu_start(syms["spherebot_bench"] | 1, STOP, count=200_000_000)
+        n = mu.reg_read(arm.UC_ARM_REG_R0)
+        want = expected.get(name, []) if kind != EMPTY else [None] * n
+        if n == 0 or n != len(want) or len(marks) != 2 * n:
+            print(f"FAIL: {name}: {n} samples, {len(marks)} marks, {len(want)} expected")
+            failed = True
+            continue
+        insn = [marks[2 * k + 1][0] - marks[2 * k][0] for k in range(n)]
+        cyc = [marks[2 * k + 1][1] - marks[2 * k][1] for k in range(n)]
+        if kind == EMPTY:
+            base_insn, base_cyc = min(insn), min(cyc)
+            print(f"subtracted: the empty bracket, {base_insn} instructions, {base_cyc} cycles")
+            continue
+        insn = [v - base_insn for v in insn]
+        cyc = [v - base_cyc for v in cyc]
+        raw = mu.mem_read(torques, 8 * n)
+        got = struct.unpack(f"<{2 * n}f", bytes(raw))
+        worst = max(abs(got[2 * k + c] - want[k][c]) for k in range(n) for c in range(2))
+        if not worst <= tolerance:
+            failed = True
+        print(
+            f"{name:6} {n:3d} {min(insn):9d} {int(statistics.median(insn)):7d} {max(insn):7d} "
+            f"{min(cyc):8d} {int(statistics.median(cyc)):7d} {max(cyc):7d} {worst:10.3e}"
+        )
+        print(f"row {name} {n} {min(insn)} {int(statistics.median(insn))} {max(insn)} "
+              f"{min(cyc)} {int(statistics.median(cyc))} {max(cyc)} {worst:.3e}")
+    print("count.py: FAILED" if failed else "count.py: torques within tolerance")
+    sys.exit(1 if failed else 0)
+
+
+if __name__ == "__main__":
+    main()
