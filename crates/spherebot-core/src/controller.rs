@@ -56,7 +56,7 @@ pub struct Limits {
 /// True when every value is finite (branch-free, so it vectorises).
 #[inline]
 pub(crate) fn all_finite<F: Real>(values: &[F]) -> bool {
-    values.iter().fold(true, |ok, v| ok & v.is_finite())
+    values.iter().fold(true, |ok, v| ok & v.finite())
 }
 
 /// The limits every controller applies.
@@ -73,12 +73,12 @@ fn plausible<F: Real>(m: &Measurement<F>) -> bool {
     // the comparisons branch-free.
     let (angle, rate) = (F::of(LIMITS.angle), F::of(LIMITS.rate));
     let x = &m.x;
-    let mut ok = m.t.abs() <= F::of(LIMITS.time);
+    let mut ok = m.t.within(F::of(LIMITS.time));
     for i in 0..4 {
-        ok &= (x[2 * i].abs() <= angle) & (x[2 * i + 1].abs() <= rate);
+        ok &= x[2 * i].within(angle) & x[2 * i + 1].within(rate);
     }
     let torque = F::of(LIMITS.torque);
-    ok & (m.true_disturbance[0].abs() <= torque) & (m.true_disturbance[1].abs() <= torque)
+    ok & m.true_disturbance[0].within(torque) & m.true_disturbance[1].within(torque)
 }
 
 impl Faults {
@@ -225,8 +225,8 @@ pub(crate) fn guarded_update<F: Real, L: Law<F>>(
     let out = law.step(fixed, m);
     let d = &out.diagnostics;
     let limit = F::of(LIMITS.torque);
-    let finite_output = (out.torque[0].abs() <= limit)
-        & (out.torque[1].abs() <= limit)
+    let finite_output = out.torque[0].within(limit)
+        & out.torque[1].within(limit)
         & all_finite(&d.estimate)
         & all_finite(&d.sliding)
         && law.is_finite();

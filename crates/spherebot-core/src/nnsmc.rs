@@ -132,11 +132,7 @@ impl<F: Real> Law<F> for NnsmcLaw<F> {
     fn interrupt(&mut self) {}
 
     fn is_finite(&self) -> bool {
-        self.weights
-            .iter()
-            .flatten()
-            .flatten()
-            .all(|w| w.is_finite())
+        self.weights.iter().flatten().flatten().all(|w| w.finite())
     }
 }
 

@@ -89,7 +89,7 @@ impl<F: Real> Law<F> for PidLaw<F> {
     fn interrupt(&mut self) {}
 
     fn is_finite(&self) -> bool {
-        self.integral.iter().all(|i| i.is_finite())
+        self.integral.iter().all(|i| i.finite())
     }
 }
 

@@ -40,6 +40,34 @@ pub trait Real: Float + FloatConst + core::fmt::Debug + Default + 'static {
     fn square_root(self) -> Self {
         Float::sqrt(self)
     }
+    /// True when `self` is neither NaN nor infinite. For `f32` and `f64` a
+    /// test of the exponent bits: without an FPU a float comparison is a
+    /// subroutine call, and the no-NaN guard makes some thirty of these.
+    #[inline(always)]
+    fn finite(self) -> bool {
+        Float::is_finite(self)
+    }
+    /// |self| ≤ `limit` for a finite `limit` ≥ 0, false for NaN. For `f32`
+    /// and `f64` an integer comparison of the magnitude bits, which order
+    /// as the magnitudes do (NaN's above infinity's).
+    #[inline(always)]
+    fn within(self, limit: Self) -> bool {
+        self.abs() <= limit
+    }
+}
+
+/// [`Real::finite`] and [`Real::within`] on the IEEE bit patterns.
+macro_rules! ieee_tests {
+    ($bits:ty, $exponent:expr, $magnitude:expr) => {
+        #[inline(always)]
+        fn finite(self) -> bool {
+            self.to_bits() & $exponent != $exponent
+        }
+        #[inline(always)]
+        fn within(self, limit: Self) -> bool {
+            self.to_bits() & $magnitude <= limit.to_bits() & $magnitude
+        }
+    };
 }
 
 impl Real for f64 {
@@ -51,6 +79,7 @@ impl Real for f64 {
     fn to_f64_lossy(self) -> f64 {
         self
     }
+    ieee_tests!(u64, 0x7ff0_0000_0000_0000, 0x7fff_ffff_ffff_ffff);
 }
 
 impl Real for f32 {
@@ -62,6 +91,7 @@ impl Real for f32 {
     fn to_f64_lossy(self) -> f64 {
         self as f64
     }
+    ieee_tests!(u32, 0x7f80_0000, 0x7fff_ffff);
     #[cfg(feature = "avr-libc")]
     #[inline(always)]
     fn sincos(self) -> (Self, Self) {
@@ -167,6 +197,48 @@ mod tests {
                 "f32 z={z}: {}",
                 phi1(z as f32)
             );
+        }
+    }
+
+    /// The bit tests agree with the float ones on every class of value.
+    #[test]
+    fn bit_tests_match_the_float_ones() {
+        let f32s = [
+            0.0f32,
+            -0.0,
+            1.0,
+            -3.4e38,
+            f32::MAX,
+            f32::MIN_POSITIVE,
+            1e-45,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+        ];
+        for &v in &f32s {
+            assert_eq!(Real::finite(v), v.is_finite(), "{v}");
+            for &l in &[0.0f32, 1e-45, 1.0, 1e6, f32::MAX] {
+                assert_eq!(v.within(l), v.abs() <= l, "{v} {l}");
+            }
+        }
+        let f64s = [
+            0.0f64,
+            -0.0,
+            1.0,
+            -1e300,
+            f64::MAX,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+        ];
+        for &v in &f64s {
+            assert_eq!(Real::finite(v), v.is_finite(), "{v}");
+            for &l in &[0.0f64, 5e-324, 1.0, 1e9, f64::MAX] {
+                assert_eq!(v.within(l), v.abs() <= l, "{v} {l}");
+            }
         }
     }
 
