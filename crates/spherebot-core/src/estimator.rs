@@ -46,27 +46,34 @@ struct Sample<F> {
 pub struct EstimatorCoefficients<F> {
     gains: EstimatorGains<F>,
     period: F,
-    /// 1/T, so that the rate increment costs a multiply.
-    inv_period: F,
-    /// 1 − e^(−T/ℓ): the input weight of the discrete filters (22).
-    filter_gain: F,
+    /// α = e^(−T/ℓ): the pole of the discrete filters (22).
+    filter_pole: F,
+    /// (1 − α)/2: the filters' input weight with the trapezoid's ½ folded in.
+    half_filter_gain: F,
+    /// (1 − α)/T: the filters' weight on a rate increment X_k − X_{k−1}.
+    increment_filter_gain: F,
     /// e^(−nT): the discrete forgetting factor of (24).
     forgetting_factor: F,
     /// (1 − e^(−nT))/n: the input weight of (24) over one sample.
     forgetting_weight: F,
+    /// −ΓT: φ1's argument −ΓPT in (27) per unit of P.
+    stiffness: F,
 }
 
 impl<F: Real> EstimatorCoefficients<F> {
     /// The coefficients for `gains` and sample period `period` > 0.
     pub fn new(gains: EstimatorGains<F>, period: F) -> Self {
         let nt = gains.forgetting * period;
+        let pole = (-period / gains.filter_time).exponential();
         Self {
             gains,
             period,
-            inv_period: F::one() / period,
-            filter_gain: F::one() - (-period / gains.filter_time).exponential(),
+            filter_pole: pole,
+            half_filter_gain: (F::one() - pole) * F::of(0.5),
+            increment_filter_gain: (F::one() - pole) / period,
             forgetting_factor: (-nt).exponential(),
             forgetting_weight: period * phi1(-nt),
+            stiffness: -gains.gamma * period,
         }
     }
 }
@@ -132,17 +139,17 @@ impl<F: Real> EstimatorState<F> {
         let Some(prev) = self.previous else {
             return;
         };
-        let half = F::of(0.5);
         let drift_now = terms.drift(held_torque);
         let gain_now = terms.disturbance_gain();
-        // z⁺ = αz + (1 − α)u, written z + (1 − α)(u − z): one multiply.
-        let b = k.filter_gain;
+        // z⁺ = αz + (1 − α)u with u the rate increment over T minus the
+        // trapezoid mean ½(ω_{k−1} + ω_k) (target), or ½(ϑ_{k−1} + ϑ_k)
+        // (regressor); the ½ and 1/T are folded into the weights.
+        let (pole, half, per_increment) =
+            (k.filter_pole, k.half_filter_gain, k.increment_filter_gain);
         for i in 0..2 {
-            let rate = (rates[i] - prev.rates[i]) * k.inv_period;
-            let drift = half * (prev.drift[i] + drift_now[i]);
-            let gain = half * (prev.gain[i] + gain_now[i]);
-            self.target_f[i] = self.target_f[i] + b * (rate - drift - self.target_f[i]);
-            self.gain_f[i] = self.gain_f[i] + b * (gain - self.gain_f[i]);
+            self.target_f[i] = pole * self.target_f[i] + per_increment * (rates[i] - prev.rates[i])
+                - half * (prev.drift[i] + drift_now[i]);
+            self.gain_f[i] = pole * self.gain_f[i] + half * (prev.gain[i] + gain_now[i]);
         }
         let (e, w) = (k.forgetting_factor, k.forgetting_weight);
         self.p = e * self.p + w * dot(self.gain_f, self.gain_f);
@@ -175,7 +182,7 @@ impl<F: Real> EstimatorState<F> {
     pub fn advance(&mut self, k: &EstimatorCoefficients<F>, coupled_surface: F) {
         let g = &k.gains;
         let rate = -g.gamma * self.h() + g.rho * coupled_surface;
-        self.estimate = self.estimate + k.period * phi1(-g.gamma * self.p * k.period) * rate;
+        self.estimate = self.estimate + k.period * phi1(k.stiffness * self.p) * rate;
     }
 
     /// Forgets the last sample (after a measurement fault), so that the next
