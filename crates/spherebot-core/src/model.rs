@@ -140,10 +140,11 @@ impl<F: Real> Subsystem<F> {
         let bcos = b * cos_q;
         let inv_det = F::one() / (a * c - bcos * bcos);
         let qd2 = pendulum_rate * pendulum_rate;
+        let sin_over_det = sin_q * inv_det;
         ExplicitTerms {
             // (b c q̇² sin q + b d sin q cos q)/D and −(a d sin q + b² cos q q̇² sin q)/D, factored.
-            f1: b * sin_q * (c * qd2 + d * cos_q) * inv_det,
-            f2: -sin_q * (a * d + bcos * b * qd2) * inv_det,
+            f1: b * sin_over_det * (c * qd2 + d * cos_q),
+            f2: -sin_over_det * (a * d + bcos * b * qd2),
             beta1: (c - bcos) * inv_det,
             beta2: (a - bcos) * inv_det,
             h1: -c * inv_det,
