@@ -203,43 +203,32 @@ mod tests {
     /// The bit tests agree with the float ones on every class of value.
     #[test]
     fn bit_tests_match_the_float_ones() {
-        let f32s = [
-            0.0f32,
-            -0.0,
-            1.0,
-            -3.4e38,
-            f32::MAX,
-            f32::MIN_POSITIVE,
-            1e-45,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-            -f32::NAN,
-        ];
-        for &v in &f32s {
-            assert_eq!(Real::finite(v), v.is_finite(), "{v}");
-            for &l in &[0.0f32, 1e-45, 1.0, 1e6, f32::MAX] {
-                assert_eq!(v.within(l), v.abs() <= l, "{v} {l}");
+        fn check<F: Real>(extra: [F; 2]) {
+            let values = [
+                F::zero(),
+                -F::zero(),
+                F::one(),
+                -F::max_value(),
+                F::max_value(),
+                F::min_positive_value(),
+                F::infinity(),
+                F::neg_infinity(),
+                F::nan(),
+                -F::nan(),
+                extra[0],
+                extra[1],
+            ];
+            let limits = [F::zero(), F::one(), F::of(1e6), F::max_value(), extra[0]];
+            for &v in &values {
+                assert_eq!(v.finite(), Float::is_finite(v), "{v:?}");
+                for &l in &limits {
+                    assert_eq!(v.within(l), v.abs() <= l, "{v:?} {l:?}");
+                }
             }
         }
-        let f64s = [
-            0.0f64,
-            -0.0,
-            1.0,
-            -1e300,
-            f64::MAX,
-            5e-324,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            -f64::NAN,
-        ];
-        for &v in &f64s {
-            assert_eq!(Real::finite(v), v.is_finite(), "{v}");
-            for &l in &[0.0f64, 5e-324, 1.0, 1e9, f64::MAX] {
-                assert_eq!(v.within(l), v.abs() <= l, "{v} {l}");
-            }
-        }
+        // The smallest subnormal and a large finite value of each width.
+        check([1e-45f32, -3.4e38]);
+        check([5e-324f64, -1e300]);
     }
 
     /// Past the cut, −1/z equals the quotient (eᶻ − 1)/z bit for bit.
