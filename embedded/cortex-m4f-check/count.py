@@ -13,13 +13,18 @@ the host f32 controller's (EXPECTED.txt from embedded/expect: same libm,
 same IEEE single arithmetic, so they should agree bit for bit; the
 tolerance, 1e-5 N m by default, is the AVR harness's).
 
-Instructions are exact. Cycles are an estimate: each instruction is charged
-its cost from the Cortex-M4 Technical Reference Manual (section 3.3) and
-the FPU's (FPv4-SP, section 7.2), with zero-wait-state memory, a pipeline
-refill of 2 cycles after every taken branch or write to pc, and no credit
-for pipelined neighbouring loads or stores. A real chip with flash wait
-states (an nRF52840 at 64 MHz has none for cached code; an STM32F4 at
-168 MHz has 5 without its ART accelerator) runs slower than this.
+Instructions are counted exactly, including those of an IT block whose
+condition fails (unicorn skips them silently; the core issues each in a
+cycle). Cycles are an estimate: each instruction is charged its cost from
+the Cortex-M4 Technical Reference Manual's instruction timings (section 3.3)
+and the FPU's (FPv4-SP, section 7.2): 1 for most, LDR 2 (1 when it follows
+a single load: the TRM's pipelining), STR with an immediate offset 1,
+LDRD/STRD 3, LDM/STM/PUSH/POP 1 + N, VLDR/VSTR 2 (3 for a D register), VMOV
+between two core registers and a D register 2, VPUSH/VPOP 1 + N single
+registers, VMLA-type 3, VDIV/VSQRT 14, SDIV/UDIV 12 (their worst), IT 1
+(it can fold to 0), and a pipeline refill of 2 cycles (1 to 3 in the TRM)
+after every taken branch or write to pc, with zero-wait-state memory. A
+chip whose flash has wait states that its cache does not hide runs slower.
 
 Exit status: 0 when every torque is within the tolerance, 1 otherwise.
 Needs `pip install unicorn capstone`.
@@ -65,28 +70,53 @@ def elf(path):
     return segs, syms
 
 
-def cycles_of(insn):
-    """Cycles of one executed instruction, without the refill of a taken branch."""
-    m = insn.mnemonic.split(".")[0]
-    ops = insn.op_str
-    regs = ops.count(",") + 1 if "{" in ops else 1
+def registers(ops):
+    """Registers in a {...} list, counting a D register as two S registers."""
+    inside = ops[ops.index("{") + 1 : ops.index("}")]
+    return sum(2 if r.strip().startswith("d") else 1 for r in inside.split(","))
+
+
+class Insn:
+    """What the model needs of one decoded instruction."""
+
+    def __init__(self, insn):
+        m = insn.mnemonic.split(".")[0]
+        ops = insn.op_str
+        self.size = insn.size
+        # IT, ITT, ITE, ...: how many following instructions it conditions.
+        self.it_block = len(m) - 1 if m.startswith("it") and set(m[1:]) <= {"t", "e"} else 0
+        self.single_load = m.startswith("ldr") and m not in ("ldrd", "ldrex") and "pc" not in ops.split(",")[0]
+        self.single_store = m.startswith("str") and m not in ("strd", "strex")
+        self.cycles = cycles_of(m, ops)
+
+
+def cycles_of(m, ops):
+    """Cycles of one executed instruction (mnemonic without suffix, operands),
+    before load pipelining and without the refill of a taken branch."""
     if m in ("vdiv", "vsqrt"):
         return 14
     if m in ("vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms"):
         return 3
     if m in ("vldr", "vstr"):
-        return 2
+        return 3 if ops.startswith("d") else 2
+    if m == "vmov" and ops.count(",") >= 2 and ops.count("r") >= 2:
+        return 2  # two core registers to or from a D register or two S registers
     if m in ("vpush", "vpop", "vldm", "vldmia", "vldmdb", "vstm", "vstmia", "vstmdb"):
-        return 1 + regs
+        return 1 + registers(ops)
     if m in ("push", "pop", "ldm", "ldmia", "ldmdb", "stm", "stmia", "stmdb"):
-        return 1 + regs
+        return 1 + registers(ops)
     if m in ("ldrd", "strd"):
         return 3
-    if m.startswith("ldr") or m.startswith("str"):
+    if m.startswith("str"):
+        # STR Rx,[Ry,#imm] is one cycle (the store completes under the next
+        # instruction); with a register offset, two.
+        inside = ops[ops.index("[") + 1 : ops.index("]")] if "[" in ops else ""
+        return 2 if "r" in inside.split(",", 1)[-1] and "," in inside else 1
+    if m.startswith("ldr"):
         return 2
     if m in ("sdiv", "udiv"):
         return 12  # 2 to 12, data dependent: the worst case
-    return 1
+    return 1  # IT too, though it can fold into the previous instruction
 
 
 def main():
@@ -121,22 +151,47 @@ def main():
         mu.mem_map(RAM, RAM_SIZE)
         mu.mem_map(STOP, 0x1000)
         torques = RAM + RAM_SIZE - 0x1000
-        count = {"insn": 0, "cyc": 0, "last": None}
+        count = {"insn": 0, "cyc": 0, "last": None, "it": (0, 0)}
         marks = []
+
+        def decode(uc, addr, size):
+            if addr not in decoded:
+                insn = next(md.disasm(bytes(uc.mem_read(addr, size or 4)), addr), None)
+                decoded[addr] = Insn(insn) if insn else None
+            return decoded[addr]
 
         def hook(uc, addr, size, _):
             last = count["last"]
-            if last is not None and addr != last[0] + last[1]:
-                count["cyc"] += REFILL
+            if last is not None:
+                last_end = last[0] + last[1]
+                it_start, it_end = count["it"]
+                if it_start <= last[0] < it_end and last_end < addr <= it_end:
+                    # unicorn does not report the instructions of an IT block
+                    # whose condition fails; the core still issues each in a cycle.
+                    a = last_end
+                    while a < addr:
+                        skipped = decode(uc, a, 4)
+                        count["insn"] += 1
+                        count["cyc"] += 1
+                        a += skipped.size if skipped else 2
+                elif addr != last_end:
+                    count["cyc"] += REFILL
             if addr == syms["spherebot_mark"]:
                 marks.append((count["insn"], count["cyc"]))
-            key = addr
-            if key not in decoded:
-                insn = next(md.disasm(bytes(uc.mem_read(addr, size)), addr), None)
-                decoded[key] = cycles_of(insn) if insn else 1
+            insn = decode(uc, addr, size)
+            cyc = insn.cycles if insn else 1
+            # A load or store right after a single load overlaps it by a cycle.
+            if insn and last is not None and last[2] and (insn.single_load or insn.single_store):
+                cyc = max(1, cyc - 1)
+            if insn and insn.it_block:
+                a = addr + size
+                for _ in range(insn.it_block):
+                    following = decode(uc, a, 4)
+                    a += following.size if following else 2
+                count["it"] = (addr, a)
             count["insn"] += 1
-            count["cyc"] += decoded[key]
-            count["last"] = (addr, size)
+            count["cyc"] += cyc
+            count["last"] = (addr, size, bool(insn and insn.single_load))
 
         mu.hook_add(unicorn.UC_HOOK_CODE, hook)
         mu.reg_write(arm.UC_ARM_REG_SP, torques - 0x100)

@@ -17,7 +17,8 @@
  * has the same core timing and I/O map, for images too big for the 328P),
  * HARNESS_SAMPLES=1 prints the cycles of every update ("sample NAME K CYCLES").
  * HARNESS_PROFILE=FILE (per-address cycles while PB5 is high, for
- * profile.py), HARNESS_LOG (simavr log level).
+ * profile.py; HARNESS_PROFILE_FROM=K skips the first K updates),
+ * HARNESS_LOG (simavr log level).
  *
  * A segment tagged 'M' (firmware feature `math`) times single float
  * operations instead and prints "math OP min median max" lines.
@@ -168,13 +169,17 @@ int main(int argc, char **argv)
 	 * high, one "address cycles executions" line per address (map them to functions
 	 * with avr-nm). Slower: steps one instruction at a time. */
 	const char *profile = getenv("HARNESS_PROFILE");
+	/* HARNESS_PROFILE_FROM=K: profile from the K-th timed update on (0: all);
+	 * the calibration pulses are never profiled. */
+	const char *from_env = getenv("HARNESS_PROFILE_FROM");
+	int profile_from = CALIBRATION + (from_env ? atoi(from_env) : 0);
 	static uint64_t at_pc[32768], hits[32768];
 	int state = cpu_Running;
 	while (state != cpu_Done && state != cpu_Crashed && avr->cycle < MAX_CYCLES) {
 		avr_flashaddr_t pc = avr->pc;
 		avr_cycle_count_t before = avr->cycle;
 		state = avr_run(avr);
-		if (profile && pin_high && pc < 65536)
+		if (profile && pin_high && pulses >= profile_from && pc < 65536)
 			{
 			at_pc[pc / 2] += avr->cycle - before;
 			hits[pc / 2]++;

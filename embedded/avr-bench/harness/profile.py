@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Where the cycles of the timed updates go.
 
-usage: HARNESS_PROFILE=prof.txt harness FIRMWARE.elf EXPECTED.txt; profile.py FIRMWARE.elf prof.txt
+usage: HARNESS_PROFILE=prof.txt harness FIRMWARE.elf EXPECTED.txt; profile.py FIRMWARE.elf prof.txt [UPDATES]
+
+UPDATES: how many updates the profile holds (64; 64 - K with HARNESS_PROFILE_FROM=K).
 
 Reads the harness's per-address profile (cycles and executions while PB5 is
 high), maps addresses to functions with avr-nm, and prints per update: the
