@@ -27,7 +27,8 @@ after every taken branch or write to pc, with zero-wait-state memory. A
 chip whose flash has wait states that its cache does not hide runs slower.
 
 Exit status: 0 when every torque is within the tolerance, 1 otherwise.
-Needs `pip install unicorn capstone`.
+Needs `pip install unicorn==2.1.4 capstone==5.0.9` (the versions measured;
+other versions may count IT blocks differently).
 """
 import statistics
 import struct
