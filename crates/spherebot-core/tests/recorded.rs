@@ -8,13 +8,13 @@
 //! differences of terms of the size of mp·g·L ≈ 7.4 N·m (the pendulum's
 //! gravity torque in (16), h1Ξ̂, f1, …); f32's unit roundoff is 6e-8, so
 //! a few roundings of such terms give ~1e-6 N·m, which is what is seen
-//! (max 1.3e-6 over the 64 samples of the three controllers). The
+//! (max 1.0e-6 over the 64 samples of the three controllers). The
 //! estimators contract (ΓPT ≫ 1 at T = 5 ms), so errors do not accumulate
 //! over the samples. A relative tolerance would not do: near a torque
 //! reversal the torque is ~1e-4 N·m and its relative error 7e-5 from the
 //! same absolute rounding. The same bound is used by the AVR harness.
 
-use spherebot_core::controller::{Controller, ControllerConfig, Measurement, Output};
+use spherebot_core::controller::{Controller, ControllerConfig, Output};
 use spherebot_core::{GainSet, Nnsmc, Pid, Preset, Real, Uesmc};
 
 include!("../../../embedded/avr-bench/src/recorded.rs");
@@ -22,19 +22,10 @@ include!("../../../embedded/avr-bench/src/recorded.rs");
 /// |τ_f32 − τ_f64| bound, N·m (see the module comment).
 const TORQUE_TOLERANCE: f64 = 1e-5;
 
-fn measurement<F: Real>(s: &[f32; 11]) -> Measurement<F> {
-    let v = |i: usize| F::of(f64::from(s[i]));
-    Measurement {
-        t: v(0),
-        x: core::array::from_fn(|i| v(1 + i)),
-        true_disturbance: [v(9), v(10)],
-    }
-}
-
 fn replay<F: Real>(mut ctrl: impl Controller<F>) -> Vec<Output<F>> {
     RECORDED
         .iter()
-        .map(|s| ctrl.update(&measurement::<F>(s)))
+        .map(|s| ctrl.update(&recorded_measurement::<F>(s)))
         .collect()
 }
 

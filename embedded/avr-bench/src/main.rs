@@ -131,11 +131,7 @@ fn sample(k: usize) -> Measurement<f32> {
         }
         *value = f32::from_le_bytes(b);
     }
-    Measurement {
-        t: v[0],
-        x: [v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]],
-        true_disturbance: [v[9], v[10]],
-    }
+    recorded_measurement(&v)
 }
 
 /// One timed update: PB5 high, update, PB5 low. Inlined into `bench` (the

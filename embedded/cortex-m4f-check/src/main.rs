@@ -13,7 +13,7 @@
 
 use core::hint::black_box;
 use core::panic::PanicInfo;
-use spherebot_core::controller::{Controller, ControllerConfig, Measurement, Output};
+use spherebot_core::controller::{Controller, ControllerConfig, Output};
 use spherebot_core::{GainSet, Nnsmc, ParamError, Pid, Preset};
 
 include!("../../avr-bench/src/recorded.rs");
@@ -22,14 +22,6 @@ include!("../../avr-bench/src/recorded.rs");
 fn panic(_: &PanicInfo) -> ! {
     loop {
         core::hint::spin_loop();
-    }
-}
-
-fn measurement(s: &[f32; 11]) -> Measurement<f32> {
-    Measurement {
-        t: s[0],
-        x: [s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8]],
-        true_disturbance: [s[9], s[10]],
     }
 }
 
@@ -43,7 +35,7 @@ fn replay<C: Controller<f32>>(build: fn(ControllerConfig<f32>) -> Result<C, Para
     };
     let mut sum = 0.0;
     for s in black_box(&RECORDED) {
-        let out = ctrl.update(&measurement(s));
+        let out = ctrl.update(&recorded_measurement(s));
         sum += out.torque[0] + out.torque[1];
     }
     sum
@@ -75,7 +67,7 @@ pub unsafe extern "C" fn spherebot_bench(kind: u32, torques: *mut f32) -> u32 {
         2 => timed(Pid::new, torques),
         3 => {
             for s in &RECORDED {
-                let m = black_box(measurement(s));
+                let m = black_box(recorded_measurement::<f32>(s));
                 spherebot_mark();
                 black_box((&m, Output::<f32>::default()));
                 spherebot_mark();
@@ -97,7 +89,7 @@ unsafe fn timed<C: Controller<f32>>(
         return 0;
     };
     for (k, s) in RECORDED.iter().enumerate() {
-        let m = black_box(measurement(s));
+        let m = black_box(recorded_measurement::<f32>(s));
         spherebot_mark();
         let out = black_box(ctrl.update(&m));
         spherebot_mark();

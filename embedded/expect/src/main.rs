@@ -9,25 +9,16 @@
 //! torques in decimal, both from the default pure-Rust math of the core.
 //! The simavr harness compares the firmware's torques against them.
 
-use spherebot_core::controller::{Controller, ControllerConfig, Measurement};
+use spherebot_core::controller::{Controller, ControllerConfig};
 use spherebot_core::{GainSet, Nnsmc, Pid, Preset, Real, Uesmc};
 use std::fmt::Write as _;
 
 include!("../../avr-bench/src/recorded.rs");
 
-fn measurement<F: Real>(s: &[f32; 11]) -> Measurement<F> {
-    let v = |i: usize| F::of(f64::from(s[i]));
-    Measurement {
-        t: v(0),
-        x: core::array::from_fn(|i| v(1 + i)),
-        true_disturbance: [v(9), v(10)],
-    }
-}
-
 fn replay<F: Real>(mut ctrl: impl Controller<F>) -> Vec<[F; 2]> {
     RECORDED
         .iter()
-        .map(|s| ctrl.update(&measurement::<F>(s)).torque)
+        .map(|s| ctrl.update(&recorded_measurement::<F>(s)).torque)
         .collect()
 }
 

@@ -94,10 +94,29 @@ fn main() {
         writeln!(text, "    [{}],", cells.join(", ")).unwrap();
     }
     text.push_str("];\n");
+    text.push_str(ROW_TO_MEASUREMENT);
     std::fs::write(&out, text).unwrap_or_else(|e| panic!("cannot write {}: {e}", out.display()));
     eprintln!("wrote {} samples to {}", SAMPLES, out.display());
 }
 
+/// The reading of a row, written into the generated file so that every
+/// crate that replays the table reads it the same way.
+const ROW_TO_MEASUREMENT: &str = "
+/// A row laid out as in [`RECORDED`] as the measurement it was, in `F`
+/// (f32 exactly; f64 widened exactly).
+pub fn recorded_measurement<F: spherebot_core::Real>(
+    row: &[f32; 11],
+) -> spherebot_core::controller::Measurement<F> {
+    let v = |i: usize| F::of(f64::from(row[i]));
+    spherebot_core::controller::Measurement {
+        t: v(0),
+        x: core::array::from_fn(|i| v(1 + i)),
+        true_disturbance: [v(9), v(10)],
+    }
+}
+";
+
+/// The same reading here, where the table is being made.
 fn measurement(s: &[f32; 11]) -> Measurement<f32> {
     let mut x = [0f32; 8];
     x.copy_from_slice(&s[1..9]);
