@@ -58,7 +58,7 @@ pub trait Real: Float + FloatConst + core::fmt::Debug + Default + 'static {
 
 /// [`Real::finite`] and [`Real::within`] on the IEEE bit patterns.
 macro_rules! ieee_tests {
-    ($bits:ty, $exponent:expr, $magnitude:expr) => {
+    ($exponent:expr, $magnitude:expr) => {
         #[inline(always)]
         fn finite(self) -> bool {
             self.to_bits() & $exponent != $exponent
@@ -79,7 +79,7 @@ impl Real for f64 {
     fn to_f64_lossy(self) -> f64 {
         self
     }
-    ieee_tests!(u64, 0x7ff0_0000_0000_0000, 0x7fff_ffff_ffff_ffff);
+    ieee_tests!(0x7ff0_0000_0000_0000u64, 0x7fff_ffff_ffff_ffffu64);
 }
 
 impl Real for f32 {
@@ -91,7 +91,7 @@ impl Real for f32 {
     fn to_f64_lossy(self) -> f64 {
         self as f64
     }
-    ieee_tests!(u32, 0x7f80_0000, 0x7fff_ffff);
+    ieee_tests!(0x7f80_0000u32, 0x7fff_ffffu32);
     #[cfg(feature = "avr-libc")]
     #[inline(always)]
     fn sincos(self) -> (Self, Self) {
