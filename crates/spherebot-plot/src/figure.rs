@@ -119,15 +119,25 @@ pub(crate) struct TopView {
     pub paths: Vec<Path>,
     /// Time between two heading arrows, s.
     pub arrow_every: f64,
+    /// Lines of (x, y) drawn under the paths, without arrows, listed in
+    /// the legend after them: a path to follow, an estimated pose.
+    pub references: Vec<Line>,
 }
 
 impl TopView {
-    /// The region to show before the equal scales: every point, and at
-    /// least x in [0, 0.1] m, y in [−0.05, 0.05] m.
+    /// The region to show before the equal scales: every point (of the
+    /// references too), and at least x in [0, 0.1] m, y in [−0.05, 0.05] m.
     pub fn extent(&self) -> ((f64, f64), (f64, f64)) {
         let (mut x0, mut x1, mut y0, mut y1) = (0.0f64, 0.1f64, -0.05f64, 0.05f64);
         for p in self.paths.iter().flat_map(|p| &p.points) {
             (x0, x1, y0, y1) = (x0.min(p.1), x1.max(p.1), y0.min(p.2), y1.max(p.2));
+        }
+        for p in self
+            .references
+            .iter()
+            .flat_map(|l| l.segments.iter().flatten())
+        {
+            (x0, x1, y0, y1) = (x0.min(p.0), x1.max(p.0), y0.min(p.1), y1.max(p.1));
         }
         ((x0, x1), (y0, y1))
     }

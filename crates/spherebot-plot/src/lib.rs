@@ -12,7 +12,9 @@
 //! | `torques` | (a) τx, (b) τy |
 //!
 //! [`write_section5_figures`] draws Figs. 10–11 of section 5,
-//! [`write_path_figures`] the path of a 3D run, [`sweep`] a sweep's
+//! [`write_path_figures`] the path of a 3D run, [`guidance`] the path
+//! following of a guided one (the path, the true and the estimated pose;
+//! cross-track against time), [`sweep`] a sweep's
 //! histograms and scatter plots, [`tune`] the tuner's convergence.
 //!
 //! Text is drawn with DejaVu Sans, embedded in the library
@@ -44,12 +46,14 @@
 mod axes;
 mod figure;
 mod font;
+pub mod guidance;
 mod paper;
 mod render;
 pub mod sweep;
 pub mod tune;
 
 pub use figure::Series;
+pub use guidance::{write_guidance_figures, GUIDANCE_STEMS};
 pub use paper::{
     write_figures, write_path_figures, write_section5_figures, PATH_STEMS, SECTION5_STEMS, STEMS,
 };

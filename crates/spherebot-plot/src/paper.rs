@@ -449,6 +449,7 @@ pub(crate) fn path_figures(subtitle: &str, arrow_every: f64, runs: &[Series]) ->
         title: title("Top view: the path and the heading", subtitle),
         paths,
         arrow_every,
+        references: Vec::new(),
     };
     (top, tilt)
 }

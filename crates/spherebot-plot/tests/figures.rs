@@ -396,3 +396,83 @@ fn a_sweep_without_finite_metrics_says_so() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A guided run's figures: both written, drawn and titled, on a polyline
+/// and on a circle; a NaN estimate and a run without guidance do not panic.
+#[test]
+fn guidance_figures_are_written_and_drawn() {
+    use spherebot_plot::{write_guidance_figures, GUIDANCE_STEMS};
+    use spherebot_sim::guidance::PathShape;
+    use spherebot_sim::log::GuidanceRow;
+    use spherebot_sim::run::Pose;
+    // Round the circle of radius 2 about (0, 2) at 0.5 m/s, 0.1 m outside
+    // it, the estimate drifting 1 cm/s inwards.
+    let mut rows = synthetic(0.0);
+    for (i, r) in rows.iter_mut().enumerate() {
+        let (t, a) = (r.t, 0.25 * r.t);
+        let (rho, est) = (2.1, 2.1 - 0.01 * r.t);
+        r.setpoint = [0.0875, 2.857];
+        r.pose = Some(Pose {
+            position: [rho * a.sin(), 2.0 - rho * a.cos()],
+            heading: a,
+            tilt: 0.0875 * (1.0 - (-t).exp()),
+        });
+        r.guidance = Some(GuidanceRow {
+            estimated: [
+                if i == 900 { f64::NAN } else { est * a.sin() },
+                2.0 - est * a.cos(),
+                a,
+            ],
+            cross_track: -0.1,
+            progress: 2.0 * a,
+            heading_error: 0.0,
+        });
+    }
+    let plain = synthetic(1.0);
+    let runs = [
+        Series {
+            label: "UESMC",
+            rows: &rows,
+            has_estimate: false,
+        },
+        Series {
+            label: "PID",
+            rows: &plain,
+            has_estimate: false,
+        },
+    ];
+    for (name, path) in [
+        (
+            "circle",
+            PathShape::Circle {
+                centre: [0.0, 2.0],
+                radius: 2.0,
+                clockwise: false,
+            },
+        ),
+        (
+            "corner",
+            PathShape::Polyline(vec![[0.0, 0.0], [4.0, 0.0], [4.0, 30.0]]),
+        ),
+    ] {
+        let dir = temp_dir(&format!("guidance-{name}"));
+        let written = write_guidance_figures(&dir, "robust gains", &path, &runs).unwrap();
+        assert_eq!(written.len(), 2 * GUIDANCE_STEMS.len());
+        for stem in GUIDANCE_STEMS {
+            check_png(&dir.join(format!("{stem}.png")));
+        }
+        check_svg(
+            &dir.join("guidance_top_view.svg"),
+            &[
+                "true and the estimated pose",
+                "robust gains",
+                "pose given to the law",
+            ],
+        );
+        check_svg(
+            &dir.join("cross_track.svg"),
+            &["cross-track", "robust gains", "lean setpoint"],
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

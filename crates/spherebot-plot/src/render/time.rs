@@ -69,21 +69,7 @@ fn draw_panel<DB: DrawingBackend>(
     .draw(&mut chart)?;
 
     for l in &panel.lines {
-        let style = l.color.stroke_width(l.width);
-        for seg in &l.segments {
-            match l.dash {
-                Dash::Solid => chart
-                    .draw_series(LineSeries::new(seg.iter().copied(), style))
-                    .map(|_| ()),
-                Dash::Dashed => chart
-                    .draw_series(DashedLineSeries::new(seg.iter().copied(), 10, 6, style))
-                    .map(|_| ()),
-                Dash::Dotted => chart
-                    .draw_series(DashedLineSeries::new(seg.iter().copied(), 3, 5, style))
-                    .map(|_| ()),
-            }
-            .map_err(err)?;
-        }
+        draw_line(&mut chart, l)?;
     }
     if panel.lines.iter().all(|l| l.segments.is_empty()) {
         no_data_note(&chart)?;
@@ -92,6 +78,29 @@ fn draw_panel<DB: DrawingBackend>(
     // The legend, to the right of the plot, its top level with the plot's.
     let top = plot_top(&chart, &legend_area);
     draw_legend(&legend_area, &panel.lines, top)
+}
+
+/// Every segment of `l` on `chart`, in its colour, width and dash.
+fn draw_line<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<Axis, Axis>>,
+    l: &Line,
+) -> Result<(), String> {
+    let style = l.color.stroke_width(l.width);
+    for seg in &l.segments {
+        match l.dash {
+            Dash::Solid => chart
+                .draw_series(LineSeries::new(seg.iter().copied(), style))
+                .map(|_| ()),
+            Dash::Dashed => chart
+                .draw_series(DashedLineSeries::new(seg.iter().copied(), 10, 6, style))
+                .map(|_| ()),
+            Dash::Dotted => chart
+                .draw_series(DashedLineSeries::new(seg.iter().copied(), 3, 5, style))
+                .map(|_| ()),
+        }
+        .map_err(err)?;
+    }
+    Ok(())
 }
 
 /// One entry per line (a sample of its stroke and its label), in the
@@ -191,6 +200,9 @@ impl Draw for TopView {
         }
         .draw(&mut chart)?;
         let arrow = 0.06 * half_x;
+        for l in &self.references {
+            draw_line(&mut chart, l)?;
+        }
         let mut lines = Vec::new();
         for path in &self.paths {
             let pts = &path.points;
@@ -225,6 +237,7 @@ impl Draw for TopView {
                 drawn,
             ));
         }
+        lines.extend(self.references.iter().cloned());
         let top = plot_top(&chart, &legend_area);
         draw_legend(&legend_area, &lines, top)
     }
