@@ -11,7 +11,9 @@ use spherebot_sim::error::RunError;
 use spherebot_sim::files::Staged;
 use spherebot_sim::log::Row;
 use spherebot_sim::mcap_log::McapRows;
-use spherebot_sim::output::{trajectory_numbers, TimeStamp, POSE_HEADER, TRAJECTORY_HEADER};
+use spherebot_sim::output::{
+    trajectory_numbers, TimeStamp, GUIDANCE_HEADER, POSE_HEADER, TRAJECTORY_HEADER,
+};
 use spherebot_sim::report::{MetricsReport, Provenance};
 use spherebot_sim::runner::run_scenario;
 use spherebot_sim::sink::RowSink;
@@ -19,12 +21,14 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The rows as columns, in [`TRAJECTORY_HEADER`] order (then the pose of a
-/// 3D run); each number is the one trajectory.csv holds (its time stamp the
-/// decimal k·output_period, read back as the CSV reader reads it).
+/// 3D run, then the guidance columns of a guided one); each number is the
+/// one trajectory.csv holds (its time stamp the decimal k·output_period,
+/// read back as the CSV reader reads it).
 pub struct Columns {
     time: TimeStamp,
     columns: Vec<Vec<f64>>,
-    with_pose: Option<bool>,
+    /// (pose, guidance) columns, fixed by the first row as the CSV's header is.
+    with_pose: Option<(bool, bool)>,
 }
 
 impl Columns {
@@ -39,20 +43,33 @@ impl Columns {
 
     /// (name, values) of every column.
     pub fn into_named(self) -> Vec<(&'static str, Vec<f64>)> {
+        let (pose, guidance) = self.with_pose.unwrap_or((false, false));
         let names = TRAJECTORY_HEADER
             .iter()
-            .chain(POSE_HEADER.iter().filter(|_| self.with_pose == Some(true)));
+            .chain(POSE_HEADER.iter().filter(|_| pose))
+            .chain(GUIDANCE_HEADER.iter().filter(|_| guidance));
         names.copied().zip(self.columns).collect()
     }
 }
 
 impl RowSink for Columns {
     fn push(&mut self, index: u64, row: &Row) -> Result<(), RunError> {
-        let with_pose = *self.with_pose.get_or_insert_with(|| row.pose.is_some());
-        if with_pose && self.columns.len() == TRAJECTORY_HEADER.len() {
-            self.columns
-                .extend(std::iter::repeat_n(Vec::new(), POSE_HEADER.len()));
-        }
+        let (with_pose, with_guidance) = match self.with_pose {
+            Some(kinds) => kinds,
+            None => {
+                // As trajectory.csv: guidance columns only after a pose.
+                let kinds = (
+                    row.pose.is_some(),
+                    row.pose.is_some() && row.guidance.is_some(),
+                );
+                let extra = if kinds.0 { POSE_HEADER.len() } else { 0 }
+                    + if kinds.1 { GUIDANCE_HEADER.len() } else { 0 };
+                self.columns
+                    .extend(std::iter::repeat_n(Vec::new(), extra));
+                self.with_pose = Some(kinds);
+                kinds
+            }
+        };
         let t: f64 = self.time.at(index).parse().unwrap_or(row.t);
         let numbers = std::iter::once(t).chain(trajectory_numbers(row));
         for (c, v) in self.columns.iter_mut().zip(numbers) {
@@ -63,6 +80,26 @@ impl RowSink for Columns {
                 [p.position[0], p.position[1], p.heading, p.tilt]
             });
             for (c, v) in self.columns[TRAJECTORY_HEADER.len()..].iter_mut().zip(p) {
+                c.push(v);
+            }
+        }
+        if with_guidance {
+            // The lean and shell-rate setpoints the law gave, the pose it
+            // was given, the true pose against the path (GUIDANCE_HEADER).
+            let g = row.guidance.map_or([f64::NAN; 8], |g| {
+                [
+                    row.setpoint[0],
+                    row.setpoint[1],
+                    g.estimated[0],
+                    g.estimated[1],
+                    g.estimated[2],
+                    g.cross_track,
+                    g.progress,
+                    g.heading_error,
+                ]
+            });
+            let from = TRAJECTORY_HEADER.len() + POSE_HEADER.len();
+            for (c, v) in self.columns[from..].iter_mut().zip(g) {
                 c.push(v);
             }
         }

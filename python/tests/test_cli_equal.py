@@ -26,6 +26,7 @@ def read_csv(path):
     ("paper-section-4.toml", {"controller.kind": "pid"}),
     ("robustness.toml", {"controller.kind": "lqi"}),
     ("plant3d-section-4.toml", {}),
+    ("guidance-line.toml", {}),
 ])
 def test_simulate_equals_the_cli(tmp_path, cli, base, extra):
     path = short_scenario(tmp_path, base, "s.toml", duration=2.0, **extra)
@@ -49,6 +50,33 @@ def test_simulate_equals_the_cli(tmp_path, cli, base, extra):
     provenance = metrics.pop("provenance")
     assert run.metrics == metrics
     assert run.provenance == provenance
+
+
+GUIDANCE_COLUMNS = ["lean_setpoint", "velocity_setpoint", "px_est", "py_est", "heading_est",
+                    "cross_track", "progress", "heading_error"]
+
+
+def test_a_guided_run_has_the_guidance_columns():
+    """The columns trajectory.csv adds for [guidance], after the pose: the
+    start is 0.3 m right of the line y = 0.3 (cross-track -0.3), heading
+    along it, and the law's shell rate is the ramped path speed over R."""
+    run = spherebot.simulate(SCENARIOS / "guidance-line.toml", duration=1.0)
+    names = list(run.trajectory)
+    assert names[-len(GUIDANCE_COLUMNS) - 4:] == ["px", "py", "heading", "tilt"] + GUIDANCE_COLUMNS
+    tr = run.trajectory
+    assert tr["cross_track"].shape == tr["t"].shape == (101,)
+    np.testing.assert_allclose(tr["cross_track"][0], -0.3, atol=1e-9)
+    np.testing.assert_allclose(tr["progress"][0], 0.0, atol=1e-9)
+    np.testing.assert_allclose(tr["heading_error"][0], 0.0, atol=1e-9)
+    np.testing.assert_allclose(tr["px_est"][0], 0.0, atol=1e-9)
+    # The setpoint columns are the law's x1d and θ̇d; θ̇d ramps up from rest
+    # at 0.25 m/s² to no more than 0.5 m/s, R = 0.175 m.
+    v = tr["velocity_setpoint"] * 0.175
+    assert np.all(np.diff(v) >= -1e-12) and v[-1] <= 0.5 + 1e-9 and v[-1] > 0.0
+    assert np.all(np.isfinite(tr["lean_setpoint"]))
+    # A run without [guidance] has none of them.
+    plain = spherebot.simulate(SCENARIOS / "plant3d-section-4.toml", duration=0.1)
+    assert not set(GUIDANCE_COLUMNS) & set(plain.trajectory)
 
 
 def test_overrides_are_the_cli_options(tmp_path, cli):

@@ -121,6 +121,7 @@ fn reproduce_writes_every_file() {
     // The decoupled plant has no path: no path rows, no path figures.
     assert!(!md.contains("path_length"), "{md}");
     assert!(!out.join("figures/paper/top_view.png").exists());
+    assert!(!out.join("path-following").exists() && !md.contains("## Path following"));
 
     // Section 5: the same files, Figs. 10 and 11, and the obstacle headline.
     let s5 = out.join("section-5");
@@ -215,6 +216,29 @@ fn reproduce_on_the_3d_plant_writes_the_path_figures() {
         let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
         for name in &paths {
             assert!(md.contains(&format!("| `{name}` |")), "{name}");
+        }
+    }
+    // The path-following set: per path the CSV with the guidance columns,
+    // the metrics with the cross-track, both figures, a row of summary.md.
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("## Path following"), "{md}");
+    let set = out.join("path-following");
+    for name in spherebot_sim::reproduce::PATHS {
+        assert!(md.contains(&format!("| {name} |")), "{name}: {md}");
+        let csv = std::fs::read_to_string(set.join(format!("{name}.csv"))).unwrap();
+        let header = csv.lines().next().unwrap();
+        assert!(header.ends_with(&spherebot_sim::output::GUIDANCE_HEADER.join(",")));
+        // --duration 1 shortens the path runs too: 101 rows and the header.
+        assert_eq!(csv.lines().count(), 102, "{name}");
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(set.join(format!("{name}.metrics.json"))).unwrap(),
+        )
+        .unwrap();
+        for key in ["cross_track_rms", "cross_track_max", "path_progress"] {
+            assert!(m[key].as_f64().is_some(), "{name} {key}");
+        }
+        for stem in spherebot_plot::GUIDANCE_STEMS {
+            assert_png_not_blank(&set.join("figures").join(name).join(format!("{stem}.png")));
         }
     }
     let metrics = |dir: &Path, stem: &str| -> serde_json::Value {

@@ -168,10 +168,7 @@ pub(crate) fn guidance_figures(
     }
     let top = TopView {
         stem: GUIDANCE_STEMS[0],
-        title: title(
-            "Path following: the path, the true and the estimated pose",
-            subtitle,
-        ),
+        title: title("Top view: path, true and estimated pose", subtitle),
         paths,
         arrow_every: ARROW_EVERY,
         references,

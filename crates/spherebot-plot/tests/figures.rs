@@ -464,7 +464,7 @@ fn guidance_figures_are_written_and_drawn() {
         check_svg(
             &dir.join("guidance_top_view.svg"),
             &[
-                "true and the estimated pose",
+                "true and estimated pose",
                 "robust gains",
                 "pose given to the law",
             ],

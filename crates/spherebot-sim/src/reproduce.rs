@@ -1,7 +1,8 @@
 //! Section 4 of the paper: UESMC against NNSMC and PID under every gain
 //! preset (the paper's two and `robust`), and LQI, run in parallel, with
 //! the metrics of each run (the pipeline that writes them is
-//! [`crate::comparison`]).
+//! [`crate::comparison`]); and on the 3D plant the path-following set
+//! ([`PATHS`], docs/GUIDANCE.md).
 
 use crate::error::RunError;
 use crate::metrics::Metrics;
@@ -98,4 +99,114 @@ pub fn reproduce(base: &Scenario) -> Result<Vec<Run>, RunError> {
         .par_iter()
         .map(|&(preset, controller)| run_pair(base, preset, controller, &mut NoRows))
         .collect()
+}
+
+/// The path-following set of `reproduce --plant 3d` (docs/GUIDANCE.md):
+/// the stems of its scenarios (`scenarios/<stem>.toml`), in order.
+pub const PATHS: [&str; 3] = ["guidance-line", "guidance-corner", "guidance-circle"];
+
+/// How long before the end the path set's "last 10 s" column starts, s.
+pub const PATH_TAIL: f64 = 10.0;
+
+/// One guided run of the path set.
+#[derive(Clone, Debug)]
+pub struct PathRun {
+    /// The scenario's name (`guidance-line`, …): the stem of its files.
+    pub name: String,
+    /// The scenario run (for its path and duration).
+    pub scenario: Scenario,
+    /// Rows every `output_period` (thinned as [`Run::log`]).
+    pub log: RunLog,
+    /// Metrics from every step.
+    pub metrics: Metrics,
+}
+
+impl PathRun {
+    /// max |cross-track| over the last [`PATH_TAIL`] s of the run (of the
+    /// rows kept); `None` without a guided row there.
+    pub fn cross_track_max_tail(&self) -> Option<f64> {
+        let from = self.scenario.duration - PATH_TAIL;
+        self.log
+            .rows
+            .iter()
+            .filter(|r| r.t >= from - 1e-9)
+            .filter_map(|r| r.guidance.map(|g| g.cross_track.abs()))
+            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))))
+    }
+}
+
+/// Runs each guided scenario of `scenarios` (on all cores), its rows to
+/// the sink of the same index in `sinks` and kept for figures; in the
+/// order given, each with its sink back. Errors: a scenario without
+/// `[guidance]`, a run's error.
+pub fn follow_paths<S: RowSink + Send>(
+    scenarios: &[Scenario],
+    sinks: Vec<S>,
+) -> Result<Vec<(PathRun, S)>, RunError> {
+    if let Some(s) = scenarios.iter().find(|s| s.guidance.is_none()) {
+        return Err(RunError::Output(format!(
+            "{}: the path set needs a [guidance] table",
+            s.name
+        )));
+    }
+    if sinks.len() != scenarios.len() {
+        return Err(RunError::Output(format!(
+            "the path set has {} scenarios and {} sinks",
+            scenarios.len(),
+            sinks.len()
+        )));
+    }
+    scenarios
+        .par_iter()
+        .zip(sinks)
+        .map(|(s, mut out)| {
+            let mut kept = KeptRows::new(KeptRows::FIGURE_LIMIT);
+            let mut r = run_scenario::<f64>(s, &mut (&mut kept, &mut out))?;
+            r.log.rows = kept.into_rows();
+            let run = PathRun {
+                name: s.name.clone(),
+                scenario: s.clone(),
+                log: r.log,
+                metrics: r.metrics,
+            };
+            Ok((run, out))
+        })
+        .collect()
+}
+
+/// The path set's table in Markdown (m, rad; a dash for a value the run
+/// has not): cross-track of the true pose against the path, the heading
+/// error, the progress along the path, the pose estimate's final error and
+/// the shaft's tilt.
+pub fn paths_markdown(runs: &[PathRun]) -> String {
+    let cell = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
+    let mut md = String::from(
+        "\n## Path following (3D plant, [guidance])\n\n\
+         Cross-track is the true pose (px, py) against the path (docs/GUIDANCE.md).\n\n\
+         | path | cross-track RMS (m) | max (m) | max after 15 s (m) | max, last 10 s (m) \
+         | heading error RMS (rad) | progress (m) | pose estimate error (m) \
+         | tilt max after 6 s (rad) | diverged |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in runs {
+        let p = r.metrics.path.as_ref();
+        let diverged = r
+            .log
+            .diverged
+            .as_ref()
+            .map_or("no".to_string(), |d| format!("at {} s", d.t));
+        md += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {diverged} |\n",
+            r.name,
+            cell(p.and_then(|p| p.cross_track_rms)),
+            cell(p.and_then(|p| p.cross_track_max)),
+            cell(p.and_then(|p| p.cross_track_max_after_15s)),
+            cell(r.cross_track_max_tail()),
+            cell(p.and_then(|p| p.heading_error_rms)),
+            cell(p.and_then(|p| p.path_progress)),
+            cell(p.and_then(|p| p.pose_error_final)),
+            cell(p.and_then(|p| p.tilt_max_after_6s)),
+        );
+    }
+    md
 }

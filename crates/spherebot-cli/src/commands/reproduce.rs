@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub section5: Option<PathBuf>,
 
-    /// Shortens (or lengthens) both scenarios' duration, s [default: the scenarios'].
+    /// Shortens (or lengthens) every scenario's duration, s [default: the scenarios'].
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
 
@@ -44,7 +44,9 @@ pub struct Args {
     /// decoupled: the paper's model; 3d: the multibody plant of docs/PLANT3D.md
     /// (its other [plant] keys and [robot.inertia] as the scenarios give them).
     /// On the 3D plant the summaries gain the path metrics and figures/<preset>/
-    /// the top view and the tilt against x1 of every controller.
+    /// the top view and the tilt against x1 of every controller; and the
+    /// path-following set (scenarios/guidance-{line,corner,circle}.toml,
+    /// built in) runs into DIR/path-following/, its table in summary.md.
     #[arg(long, value_name = "KIND", value_parser = plant_kind())]
     pub plant: Option<PlantKind>,
 }
@@ -68,6 +70,21 @@ const SECTION5: (&str, &str) = (
     "scenarios/paper-section-5.toml",
     include_str!("../../../../scenarios/paper-section-5.toml"),
 );
+/// The path-following set of the 3D plant (`spherebot_sim::reproduce::PATHS`), built in.
+const PATH_SET: [(&str, &str); 3] = [
+    (
+        "scenarios/guidance-line.toml",
+        include_str!("../../../../scenarios/guidance-line.toml"),
+    ),
+    (
+        "scenarios/guidance-corner.toml",
+        include_str!("../../../../scenarios/guidance-corner.toml"),
+    ),
+    (
+        "scenarios/guidance-circle.toml",
+        include_str!("../../../../scenarios/guidance-circle.toml"),
+    ),
+];
 
 /// Runs the command.
 pub fn run(args: &Args) -> Outcome {
@@ -112,15 +129,30 @@ pub fn run(args: &Args) -> Outcome {
             PlantKind::Decoupled => PathBuf::from("out/reproduce"),
         });
     let out = OutputDir::lock(&dir, "spherebot reproduce")?;
+    // On the 3D plant, the path-following set too (its own [plant]).
+    let path_files = match section4.plant.kind {
+        PlantKind::ThreeD => PATH_SET
+            .iter()
+            .map(|&built_in| load(&None, built_in))
+            .collect::<Result<Vec<_>, _>>()?,
+        PlantKind::Decoupled => Vec::new(),
+    };
     let pairs = (Preset::ALL.len() * CONTROLLERS.len() + BEYOND_THE_PAPER.len()) as u64;
-    check_trajectory_size(&[(section4, pairs), (section5, pairs)], out.path())?;
+    let mut sizes = vec![(section4, pairs), (section5, pairs)];
+    sizes.extend(path_files.iter().map(|f| (&f.scenario, 1)));
+    check_trajectory_size(&sizes, out.path())?;
 
+    let paths_md = if path_files.is_empty() {
+        String::new()
+    } else {
+        path_following(&out.join("path-following"), &path_files)?
+    };
     let provenance4 = file4.provenance(section4, section4.sensor.seed);
     let md4 = comparison(
         out.path(),
         section4,
         &provenance4,
-        &|_| String::new(),
+        &|_| paths_md.clone(),
         write_figures,
     )?;
     // Fig. 10 zooms on the obstacle, the first pulse.
@@ -149,6 +181,76 @@ pub fn run(args: &Args) -> Outcome {
         dir5.display()
     );
     Ok(())
+}
+
+/// Runs the path-following set `files` into `dir` (created): per path
+/// `<name>.csv`, `<name>.metrics.json` and figures/<name>/ (the top view of
+/// the path with the true and the estimated pose, cross-track against
+/// time), all put in place together. Returns the Markdown table.
+fn path_following(dir: &std::path::Path, files: &[ScenarioFile]) -> Result<String, Failure> {
+    use spherebot_sim::files::{commit_set, stage_json, Staged};
+    use spherebot_sim::report::MetricsReport;
+    use spherebot_sim::reproduce::{follow_paths, paths_markdown};
+    use spherebot_sim::sink::CsvRows;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot create directory {}: {e}", dir.display()))?;
+    let scenarios: Vec<Scenario> = files.iter().map(|f| f.scenario.clone()).collect();
+    let mut staged = scenarios
+        .iter()
+        .map(|s| Staged::create(&dir.join(format!("{}.csv", s.name))))
+        .collect::<Result<Vec<_>, String>>()?;
+    let names: Vec<String> = staged
+        .iter()
+        .map(|f| f.path().display().to_string())
+        .collect();
+    let sinks = staged
+        .iter_mut()
+        .zip(&scenarios)
+        .zip(&names)
+        .map(|((f, s), name)| CsvRows::new(f.writer(), s.output_period, name))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
+    let done = follow_paths(&scenarios, sinks).map_err(|e| e.to_string())?;
+    let mut runs = Vec::new();
+    for (run, csv) in done {
+        csv.finish().map_err(|e| e.to_string())?;
+        runs.push(run);
+    }
+    for (run, file) in runs.iter().zip(files) {
+        let provenance = file.provenance(&run.scenario, run.scenario.sensor.seed);
+        staged.push(stage_json(
+            &MetricsReport::new(provenance, &run.metrics),
+            &dir.join(format!("{}.metrics.json", run.name)),
+        )?);
+    }
+    let figures = StagedDir::create(&dir.join("figures"))?;
+    for run in &runs {
+        let kind = run.scenario.controller.kind;
+        let label = match &run.log.diverged {
+            Some(d) => diverged_label(kind.label(), d.t),
+            None => kind.label().to_string(),
+        };
+        let series = Series {
+            label: &label,
+            rows: &run.log.rows,
+            has_estimate: false,
+        };
+        let subtitle = format!(
+            "{}, {} gains, 3D plant",
+            run.name,
+            run.scenario.controller.gains.name()
+        );
+        if let Some(g) = &run.scenario.guidance {
+            spherebot_plot::write_guidance_figures(
+                &figures.temp_path().join(&run.name),
+                &subtitle,
+                &g.path,
+                &[series],
+            )?;
+        }
+    }
+    commit_set(staged, vec![figures])?;
+    Ok(paths_markdown(&runs))
 }
 
 /// Runs `scenario` with every controller under every preset

@@ -154,6 +154,16 @@ pub fn run(args: &Args) -> Outcome {
         };
         spherebot_plot::write_path_figures(&out.join("figures"), &subtitle, 0.5, &[series])
             .map_err(Failure::Error)?;
+        // A guided run: the path against the true and the estimated pose.
+        if let Some(g) = &scenario.guidance {
+            spherebot_plot::write_guidance_figures(
+                &out.join("figures"),
+                &subtitle,
+                &g.path,
+                &[series],
+            )
+            .map_err(Failure::Error)?;
+        }
     }
 
     // A closed stdout (e.g. `| head -0`) is not worth failing the run for.
