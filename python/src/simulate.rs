@@ -12,7 +12,8 @@ use spherebot_sim::files::Staged;
 use spherebot_sim::log::Row;
 use spherebot_sim::mcap_log::McapRows;
 use spherebot_sim::output::{
-    trajectory_numbers, TimeStamp, GUIDANCE_HEADER, POSE_HEADER, TRAJECTORY_HEADER,
+    guidance_numbers, trajectory_numbers, TimeStamp, GUIDANCE_HEADER, POSE_HEADER,
+    TRAJECTORY_HEADER,
 };
 use spherebot_sim::report::{MetricsReport, Provenance};
 use spherebot_sim::runner::run_scenario;
@@ -84,20 +85,7 @@ impl RowSink for Columns {
             }
         }
         if with_guidance {
-            // The lean and shell-rate setpoints the law gave, the pose it
-            // was given, the true pose against the path (GUIDANCE_HEADER).
-            let g = row.guidance.map_or([f64::NAN; 8], |g| {
-                [
-                    row.setpoint[0],
-                    row.setpoint[1],
-                    g.estimated[0],
-                    g.estimated[1],
-                    g.estimated[2],
-                    g.cross_track,
-                    g.progress,
-                    g.heading_error,
-                ]
-            });
+            let g = guidance_numbers(row);
             let from = TRAJECTORY_HEADER.len() + POSE_HEADER.len();
             for (c, v) in self.columns[from..].iter_mut().zip(g) {
                 c.push(v);

@@ -7,8 +7,8 @@ use crate::sink::{CsvRows, RowSink};
 use std::path::Path;
 
 pub use crate::trajectory::{
-    trajectory_bytes, trajectory_numbers, trajectory_record, TimeStamp, GUIDANCE_HEADER,
-    POSE_HEADER, TRAJECTORY_BYTES_PER_NUMBER, TRAJECTORY_HEADER,
+    guidance_numbers, trajectory_bytes, trajectory_numbers, trajectory_record, TimeStamp,
+    GUIDANCE_HEADER, POSE_HEADER, TRAJECTORY_BYTES_PER_NUMBER, TRAJECTORY_HEADER,
 };
 
 pub use crate::error::{one_line, shortest};

@@ -174,18 +174,7 @@ impl<W: std::io::Write> RowSink for CsvRows<W> {
             });
             let mut extra: Vec<String> = p.iter().map(|v| v.to_string()).collect();
             if with_guidance {
-                let g = row.guidance.map_or([f64::NAN; 8], |g| {
-                    [
-                        row.setpoint[0],
-                        row.setpoint[1],
-                        g.estimated[0],
-                        g.estimated[1],
-                        g.estimated[2],
-                        g.cross_track,
-                        g.progress,
-                        g.heading_error,
-                    ]
-                });
+                let g = crate::trajectory::guidance_numbers(row);
                 extra.extend(g.iter().map(|v| v.to_string()));
             }
             self.out.write_record(record.iter().chain(&extra))

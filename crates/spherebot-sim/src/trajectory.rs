@@ -108,6 +108,24 @@ pub fn trajectory_numbers(row: &Row) -> [f64; 16] {
     ]
 }
 
+/// The numbers a guided row adds in [`GUIDANCE_HEADER`] order (NaN for a
+/// row without guidance): the law's lean and shell-rate setpoints, the
+/// pose it was given, the true pose against the path.
+pub fn guidance_numbers(row: &Row) -> [f64; 8] {
+    row.guidance.map_or([f64::NAN; 8], |g| {
+        [
+            row.setpoint[0],
+            row.setpoint[1],
+            g.estimated[0],
+            g.estimated[1],
+            g.estimated[2],
+            g.cross_track,
+            g.progress,
+            g.heading_error,
+        ]
+    })
+}
+
 /// The cells of one row in [`TRAJECTORY_HEADER`] order, the time given.
 pub fn trajectory_record(t: &str, row: &Row) -> [String; 17] {
     let mut out: [String; 17] = Default::default();
@@ -116,4 +134,42 @@ pub fn trajectory_record(t: &str, row: &Row) -> [String; 17] {
         *o = v.to_string();
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log::GuidanceRow;
+
+    /// One number per guidance column, in the header's order; NaN without guidance.
+    #[test]
+    fn guidance_numbers_follow_the_header() {
+        let mut row = Row::zero(1.0);
+        assert!(guidance_numbers(&row).iter().all(|v| v.is_nan()));
+        row.setpoint = [0.01, 2.5];
+        row.guidance = Some(GuidanceRow {
+            estimated: [3.0, 4.0, 5.0],
+            cross_track: 6.0,
+            progress: 7.0,
+            heading_error: 8.0,
+        });
+        let named: Vec<(&str, f64)> = GUIDANCE_HEADER
+            .iter()
+            .copied()
+            .zip(guidance_numbers(&row))
+            .collect();
+        assert_eq!(
+            named,
+            [
+                ("lean_setpoint", 0.01),
+                ("velocity_setpoint", 2.5),
+                ("px_est", 3.0),
+                ("py_est", 4.0),
+                ("heading_est", 5.0),
+                ("cross_track", 6.0),
+                ("progress", 7.0),
+                ("heading_error", 8.0),
+            ]
+        );
+    }
 }
