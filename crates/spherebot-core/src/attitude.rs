@@ -1,25 +1,60 @@
 //! The box's attitude from an MPU6050: a complementary filter on the
 //! shaft's tilt λ and the box's pitch γ_b (frames in [`crate::kinematics`]),
-//! with the gyro's bias averaged over a still period at start.
+//! with the gyro's bias averaged over a still period at start, and the
+//! accelerometer compensated for the shell centre's own acceleration.
 //!
-//! Each sample, with the bias-corrected body rates ω and specific force f:
+//! **Rates.** With the heading ψ in front, R = R_z(ψ)·R_x(−λ)·R_y(−γ_b)
+//! ([`crate::heading`]), the bias-corrected body rates ω invert exactly to
 //!
 //! ```text
-//! γ̇_b = −ω_y,   λ̇ = −ω_x cos γ_b + ω_z sin γ_b          (exact for R_box = R_x(−λ)R_y(−γ_b))
-//! γ_acc = atan2(f_x, f_z),   λ_acc = atan2(−f_y, √(f_x² + f_z²))
+//! λ̇ = −ω_x cos γ_b + ω_z sin γ_b
+//! ψ̇ = (ω_x sin γ_b + ω_z cos γ_b) / cos λ
+//! γ̇_b = −ω_y − ψ̇ sin λ
+//! ```
+//!
+//! (−ω_y alone is the pitch rate only without yaw; in a turn at ψ̇ = Ωλ it
+//! misses Ω·λ² of it.)
+//!
+//! **Acceleration compensation.** The IMU sits on the shaft's axis, at the
+//! shell's centre C (an assumption of the mounting, docs/HARDWARE.md), so it
+//! reads f = R_boxᵀ(a_C + g ẑ) with no lever-arm term. The shell turns with
+//! the box but for the motor's rate about the shaft, so its rate in the box's
+//! axes is (ω_x, s, ω_z), s = α̇ + ω_y its spin about the shaft (x6, from the
+//! encoder); rolling without slip moves C at R·(ω_shell × ẑ). In the heading
+//! frame H (forward, left, up), which turns at ψ̇ about ẑ:
+//!
+//! ```text
+//! v_f = R·(cos λ·s + sin λ·cos λ·ψ̇),   v_l = R·λ̇              (the velocity of C)
+//! a_f = v̇_f − ψ̇·v_l,                  a_l = v̇_l + ψ̇·v_f       (its acceleration)
+//! f − R_boxᵀ(a_f, a_l, 0) = g·R_boxᵀ ẑ                           (gravity alone)
+//! ```
+//!
+//! v̇ is the backward difference of v over one sample (the mean over the
+//! period, half a sample late), so nothing is differentiated twice: v_f comes
+//! from the encoder's low-passed rate, v_l from the gyro. ψ̇·v_f is the
+//! centripetal term of a turn (ψ̇ = Ωλ: v²λ/R, read as a lean of v²λ/(gR)
+//! without it, 0.146·λ at 0.5 m/s and R = 0.175 m); R·θ̈ is a pitch error
+//! of R·θ̈/g and R·λ̈ a lean error of R·λ̈/g. With `shell_radius` = 0 the
+//! compensation is off (the filter of the gravity direction alone).
+//!
+//! **Blend.** Each sample:
+//!
+//! ```text
+//! γ_acc = atan2(f'_x, f'_z),   λ_acc = atan2(−f'_y, √(f'_x² + f'_z²))   (f' compensated)
 //! angle ← a·(angle + T·rate) + (1 − a)·angle_acc,   a = τ/(τ + T)
 //! ```
 //!
 //! An error of the initial angle decays as aᵏ (time constant −T/ln a ≈ τ + T/2);
 //! an uncorrected rate bias b leaves a steady error τ·b, which is why the
-//! bias is measured first. The accelerometer also sees the shell centre's
-//! acceleration (R·θ̈ forward is a pitch error of R·θ̈/g): τ trades that
-//! against the gyro's drift. A sample whose |f| is off g by more than the
-//! tolerance (a bump, a fall) updates from the gyro alone. The heading is not
-//! estimated (the model has none); a yaw rate leaks into λ̇ through ω_z.
+//! bias is measured first. A sample whose compensated |f'| is off g by more
+//! than the tolerance (a bump, a fall) updates from the gyro alone. The
+//! heading itself is not estimated here ([`crate::heading`] integrates ψ̇).
+//!
+//! Cost of the compensation per sample: ~30 multiplies/adds, one divide
+//! (1/cos λ) and one more sincos of λ (the pitch's is already there).
 
 use crate::kinematics::BoxAttitude;
-use crate::params::{require_positive, ParamError, Problem};
+use crate::params::{require_non_negative, require_positive, ParamError, Problem};
 use crate::real::Real;
 
 /// One IMU sample in SI units, in the box frame (x forward, y along the
@@ -98,11 +133,16 @@ pub struct AttitudeConfig<F> {
     pub gravity: F,
     /// The accelerometer is used while ||f| − g| ≤ tolerance·g.
     pub accel_tolerance: F,
+    /// R, the shell's radius, m: the rolling acceleration R·(θ̈, λ̈) and the
+    /// turn's centripetal term are taken out of the accelerometer (module
+    /// docs). 0 = no compensation.
+    pub shell_radius: F,
 }
 
 impl<F: Real> AttitudeConfig<F> {
     /// T = `period`, τ = 0.5 s, 1 s of calibration (at most 65 535 samples),
-    /// still below 0.02 rad/s, g = 9.81, accelerometer within ±20 % of g.
+    /// still below 0.02 rad/s, g = 9.81, accelerometer within ±20 % of g,
+    /// no acceleration compensation (set `shell_radius` to the robot's R).
     pub fn new(period: F) -> Self {
         let samples = (F::one() / period).round().to_f64_lossy();
         Self {
@@ -116,6 +156,7 @@ impl<F: Real> AttitudeConfig<F> {
             still_rate: F::of(0.02),
             gravity: F::of(9.81),
             accel_tolerance: F::of(0.2),
+            shell_radius: F::zero(),
         }
     }
 
@@ -126,6 +167,7 @@ impl<F: Real> AttitudeConfig<F> {
         require_positive("estimation.still_rate", self.still_rate)?;
         require_positive("estimation.gravity", self.gravity)?;
         require_positive("estimation.accel_tolerance", self.accel_tolerance)?;
+        require_non_negative("robot.shell_radius", self.shell_radius)?;
         if self.accel_tolerance >= F::one() {
             return Err(ParamError {
                 field: "estimation.accel_tolerance",
@@ -161,6 +203,13 @@ pub struct AttitudeFilter<F> {
     bias: [F; 3],
     attitude: BoxAttitude<F>,
     ready: bool,
+    /// ψ̇ at the last sample, rad/s.
+    heading_rate: F,
+    /// The bias-corrected body rates of the last sample, rad/s.
+    rates: [F; 3],
+    /// The velocity of C in the heading frame (v_f, v_l) at the last
+    /// sample, m/s (`None` until the first sample after the calibration).
+    velocity: Option<[F; 2]>,
 }
 
 /// The angle in (−π, π] (a gyro-only stretch must not grow without bound).
@@ -204,6 +253,9 @@ impl<F: Real> AttitudeFilter<F> {
             bias: [F::zero(); 3],
             attitude: BoxAttitude::default(),
             ready: config.calibration_samples == 0,
+            heading_rate: F::zero(),
+            rates: [F::zero(); 3],
+            velocity: None,
         }
     }
 
@@ -227,9 +279,32 @@ impl<F: Real> AttitudeFilter<F> {
         self.attitude
     }
 
-    /// One sample. During the calibration the attitude is the accelerometer's
-    /// (rates zero) and `ready` is false.
+    /// ψ̇, the heading's rate at the last sample, rad/s (module docs).
+    pub fn heading_rate(&self) -> F {
+        self.heading_rate
+    }
+
+    /// The bias-corrected body rates ω of the last sample, rad/s (box axes).
+    pub fn rates(&self) -> [F; 3] {
+        self.rates
+    }
+
+    /// One sample with the shell's spin taken as zero (a robot whose encoder
+    /// is not read): [`AttitudeFilter::update_rolling`] with s = 0.
     pub fn update(&mut self, r: &ImuReading<F>) -> AttitudeStatus {
+        self.update_rolling(r, |_| F::zero())
+    }
+
+    /// One sample. `spin` gives the shell's spin about its shaft s = α̇ + ω_y
+    /// (rad/s, x6) from the bias-corrected body rates ω; it is called once
+    /// per sample after the calibration, for a plausible reading only.
+    /// During the calibration the attitude is the accelerometer's (rates
+    /// zero) and `ready` is false.
+    pub fn update_rolling(
+        &mut self,
+        r: &ImuReading<F>,
+        spin: impl FnOnce(&[F; 3]) -> F,
+    ) -> AttitudeStatus {
         // Beyond these no MPU6050 range reads (±16 g, ±2000 °/s): a fault, like NaN.
         let (accel_limit, gyro_limit) = (F::of(1e3), F::of(100.0));
         let plausible = r.accel.iter().all(|v| v.within(accel_limit))
@@ -252,11 +327,36 @@ impl<F: Real> AttitudeFilter<F> {
         let c = &self.config;
         let w = [0, 1, 2].map(|i| r.gyro[i] - self.bias[i]);
         let (sp, cp) = self.attitude.pitch.sincos();
-        let pitch_rate = -w[1];
+        let (sl, cl) = self.attitude.lean.sincos();
         let lean_rate = -w[0] * cp + w[2] * sp;
+        // |λ| < π/2 on any robot that has not fallen; the guard keeps a fallen
+        // one finite (ψ̇ is then meaningless, the filter's angles are not).
+        let cl_safe = if cl.abs() < F::of(1e-3) {
+            F::of(1e-3)
+        } else {
+            cl
+        };
+        let heading_rate = (w[0] * sp + w[2] * cp) / cl_safe;
+        let pitch_rate = -w[1] - heading_rate * sl;
+        let s = spin(&w);
         let mut pitch = wrap(self.attitude.pitch + c.period * pitch_rate);
         let mut lean = wrap(self.attitude.lean + c.period * lean_rate);
-        let f = &r.accel;
+        // The shell centre's velocity and acceleration in the heading frame
+        // (module docs), with the attitude of the last sample.
+        let radius = c.shell_radius;
+        let velocity = [radius * cl * (s + sl * heading_rate), radius * lean_rate];
+        let accel_h = match self.velocity {
+            Some(last) => [
+                (velocity[0] - last[0]) / c.period - heading_rate * velocity[1],
+                (velocity[1] - last[1]) / c.period + heading_rate * velocity[0],
+            ],
+            None => [-heading_rate * velocity[1], heading_rate * velocity[0]],
+        };
+        self.velocity = Some(velocity);
+        // R_boxᵀ·(a_f, a_l, 0) = R_y(γ_b)·R_x(λ)·(a_f, a_l, 0).
+        let u = [accel_h[0], cl * accel_h[1], sl * accel_h[1]];
+        let a_box = [cp * u[0] + sp * u[2], u[1], -sp * u[0] + cp * u[2]];
+        let f = [0, 1, 2].map(|i| r.accel[i] - a_box[i]);
         let norm2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2];
         let (lo, hi) = (
             (F::one() - c.accel_tolerance) * c.gravity,
@@ -264,11 +364,13 @@ impl<F: Real> AttitudeFilter<F> {
         );
         let accel_used = norm2 >= lo * lo && norm2 <= hi * hi;
         if accel_used {
-            let (pitch_acc, lean_acc) = accel_angles(f);
+            let (pitch_acc, lean_acc) = accel_angles(&f);
             let b = F::one() - self.weight;
             pitch = self.weight * pitch + b * pitch_acc;
             lean = self.weight * lean + b * lean_acc;
         }
+        self.heading_rate = heading_rate;
+        self.rates = w;
         self.attitude = BoxAttitude {
             lean,
             pitch,
@@ -321,6 +423,7 @@ mod tests {
     use super::*;
 
     const G: f64 = 9.81;
+    const T_SAMPLE: f64 = 0.01;
 
     /// The specific force of a still box at (λ, γ_b): R_boxᵀ·(0, 0, g).
     fn still(lean: f64, pitch: f64, gyro: [f64; 3]) -> ImuReading<f64> {
@@ -449,6 +552,97 @@ mod tests {
         let s = f.update(&bump);
         assert!(!s.accel_used);
         assert_eq!(f.attitude().pitch, before);
+    }
+
+    /// The box at a fixed (λ, γ_b) turning at ψ̇ about the vertical (a
+    /// steady turn): ω_b = ψ̇·(sin γ_b cos λ, −sin λ, cos γ_b cos λ). The
+    /// exact Euler rates give γ̇_b = λ̇ = 0 and the attitude holds; taking
+    /// γ̇_b = −ω_y would integrate ψ̇·sin λ as a pitch rate, a steady error
+    /// τ·ψ̇·sin λ (the bias test's closed form): 0.015 rad here.
+    #[test]
+    fn a_turn_is_not_a_pitch_rate() {
+        let (lean, pitch, yaw_rate): (f64, f64, f64) = (0.1, 0.3, 0.3);
+        let (sl, cl) = lean.sin_cos();
+        let (sg, cg) = pitch.sin_cos();
+        let gyro = [yaw_rate * sg * cl, -yaw_rate * sl, yaw_rate * cg * cl];
+        let mut f = AttitudeFilter::new(config(0)).unwrap();
+        f.attitude.lean = lean;
+        f.attitude.pitch = pitch;
+        for _ in 0..1000 {
+            f.update(&still(lean, pitch, gyro));
+        }
+        let a = f.attitude();
+        assert!((a.pitch - pitch).abs() < 1e-12, "{a:?}");
+        assert!((a.lean - lean).abs() < 1e-12, "{a:?}");
+        assert!(a.pitch_rate.abs() < 1e-15 && a.lean_rate.abs() < 1e-15);
+        assert!((f.heading_rate() - yaw_rate).abs() < 1e-15);
+        // What −ω_y alone would leave (the fixed point e = τ·b).
+        assert!(f.config.time_constant * yaw_rate * sl > 1e-2);
+    }
+
+    /// A box at (λ, γ_b) whose shell's centre accelerates: the specific
+    /// force R_boxᵀ·(a_f, a_l, g) with the rolling (s ramping at ṡ, C at
+    /// R·cos λ·s forward) and the turn's centripetal ψ̇·v_f on the left,
+    /// ψ̇ from the body rates. The compensated filter holds the attitude to
+    /// rounding (the backward difference is exact for a ramp of v); without
+    /// R it reads most of the tilt of the specific force toward the acceleration.
+    #[test]
+    fn rolling_and_turning_accelerations_are_not_tilt() {
+        let (lean, pitch, radius): (f64, f64, f64) = (0.2, -0.3, 0.175);
+        let (sl, cl) = f64::sin_cos(lean);
+        let (sg, cg) = f64::sin_cos(pitch);
+        let specific_force = |a: [f64; 2]| {
+            let u = [a[0], cl * a[1] - sl * G, sl * a[1] + cl * G];
+            [cg * u[0] + sg * u[2], u[1], -sg * u[0] + cg * u[2]]
+        };
+        for (spin_accel, yaw_rate) in [(3.0, 0.0), (0.0, 0.4), (-2.0, 0.7)] {
+            let body = [yaw_rate * sg * cl, -yaw_rate * sl, yaw_rate * cg * cl];
+            let run = |radius: f64| {
+                let mut f = AttitudeFilter::new(AttitudeConfig {
+                    shell_radius: radius,
+                    ..config(0)
+                })
+                .unwrap();
+                f.attitude.lean = lean;
+                f.attitude.pitch = pitch;
+                let mut worst = 0.0f64;
+                for k in 0..600 {
+                    // s, the spin about the shaft, from 3 rad/s; C moves at R·cos λ·(s + sin λ·ψ̇).
+                    let s = 3.0 + spin_accel * T_SAMPLE * k as f64;
+                    let v_f = 0.175 * cl * (s + sl * yaw_rate);
+                    let a = [0.175 * cl * spin_accel, yaw_rate * v_f];
+                    let r = ImuReading {
+                        accel: specific_force(if k == 0 { [0.0, a[1]] } else { a }),
+                        gyro: body,
+                    };
+                    f.update_rolling(&r, |_| s);
+                    let e = f.attitude();
+                    worst = worst
+                        .max((e.lean - lean).abs())
+                        .max((e.pitch - pitch).abs());
+                }
+                (worst, f.attitude())
+            };
+            let (worst, _) = run(radius);
+            assert!(worst < 1e-12, "{spin_accel} {yaw_rate}: {worst}");
+            // Without the compensation: the tilt of gravity plus the acceleration.
+            let (_, plain) = run(0.0);
+            let s_end = 3.0 + spin_accel * T_SAMPLE * 599.0;
+            let a = [
+                0.175 * cl * spin_accel,
+                yaw_rate * 0.175 * cl * (s_end + sl * yaw_rate),
+            ];
+            let (pitch_acc, lean_acc) = accel_angles(&specific_force(a));
+            let moved = (pitch_acc - pitch).abs().max((lean_acc - lean).abs());
+            assert!(moved > 1e-2, "{moved}");
+            // 600 samples ≫ τ: the plain filter reads most of that tilt (not
+            // all: at its wrong attitude the yaw rate leaks into λ̇, γ̇_b).
+            let error = (plain.pitch - pitch).abs().max((plain.lean - lean).abs());
+            assert!(
+                error > 0.5 * moved,
+                "{spin_accel} {yaw_rate}: {error} {moved}"
+            );
+        }
     }
 
     #[test]

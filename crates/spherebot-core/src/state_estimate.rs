@@ -5,7 +5,7 @@
 //! ```text
 //! x1 = λ          x2 = λ̇              (the shaft's tilt: see below)
 //! x3 = ζ(λ, γ_b, β)   x4 = ζ̇             (crate::kinematics)
-//! x5 = α − γ_b    x6 = α̇ − γ̇_b        (α = γ_b + θ)
+//! x5 = α − γ_b    x6 = α̇ + ω_y        (α = γ_b + θ; the shell's spin about its shaft)
 //! x7 = γ(λ, γ_b, β)   x8 = γ̇
 //! ```
 //!
@@ -22,11 +22,16 @@
 //! - **x3, x4** come from the servo's *command* and a model of the servo
 //!   (first-order lag with a rate limit): a servo at its torque limit, a
 //!   stretched or slack cable, or a pendulum pushed by hand is not seen.
-//! - x6 (encoder differences minus the gyro's pitch rate, low-passed
-//!   together) lags by about the filter's time constant; its quantisation
-//!   is 2π/(counts·T) per sample.
-//! - The heading is not estimated; the accelerometer's tilt includes the
-//!   shell centre's acceleration (filtered by τ, not removed).
+//! - x6 (encoder differences plus the gyro's ω_y, low-passed together)
+//!   lags by about the filter's time constant; its quantisation is
+//!   2π/(counts·T) per sample. It is the shell's spin about its shaft, the
+//!   rate the velocity subsystem drives; in a turn it differs from the
+//!   derivative of x5 = α − γ_b by ψ̇·sin λ ([`crate::attitude`]).
+//! - The heading is not estimated here ([`crate::heading`]). The
+//!   accelerometer is compensated for the shell centre's acceleration
+//!   from the encoder and the gyro (rolling, turning; [`crate::attitude`]);
+//!   what that misses (a slipping shell, an IMU off the shaft's axis, the
+//!   model's R) still reads as tilt, filtered by τ.
 //!
 //! One period of a robot's loop: the sensors to the estimate, the estimate
 //! to the controller, the torques to a servo pulse and a motor duty.
@@ -190,9 +195,9 @@ pub struct StateEstimator<F> {
     servo_gain: F,
     last_count: Option<i32>,
     motor_offset: F,
-    /// x̂6: the low-passed α̇ − γ̇_b.
+    /// x̂6: the low-passed α̇ + ω_y.
     motor_rate: F,
-    /// γ̇_b at the last sample.
+    /// −ω_y at the last sample.
     last_pitch_rate: F,
     servo: F,
     servo_rate: F,
@@ -269,22 +274,31 @@ impl<F: Real> StateEstimator<F> {
         self.last_count = Some(count);
         let raw_rate = F::of(f64::from(delta)) * self.radians_per_count / t;
 
-        let status = self.filter.update(imu);
+        // x6, the shell's spin about its shaft s = α̇ + ω_y, is formed inside
+        // the attitude filter's sample (which needs it for the rolling
+        // acceleration). The low-pass acts on α̇ + ω_y, not on α̇ alone:
+        // filtering only the encoder's part would leave the box's pitching
+        // (the swinging pendulum, seen at once by the gyro) in x6 as the
+        // filter's lag times its rate of change. The count difference is
+        // the mean of α̇ over the period, so ω_y is taken as the period's
+        // trapezoid mean too (a half-sample mismatch would leave T/2·γ̈_b).
+        let (motor_rate, last_shaft_rate, weight) = (
+            &mut self.motor_rate,
+            &mut self.last_pitch_rate,
+            self.rate_weight,
+        );
+        let status = self.filter.update_rolling(imu, |w| {
+            let shaft_rate = -w[1];
+            let mean = F::of(0.5) * (shaft_rate + *last_shaft_rate);
+            *last_shaft_rate = shaft_rate;
+            *motor_rate = *motor_rate + weight * (raw_rate - mean - *motor_rate);
+            *motor_rate
+        });
         if status.bad_reading {
             self.estimate.status = status;
             return self.estimate;
         }
         let b = self.filter.attitude();
-        // The low-pass acts on the shell's rate α̇ − γ̇_b, not on α̇ alone:
-        // filtering only the encoder's part would leave the box's pitching
-        // (the swinging pendulum, seen at once by the gyro) in x6 as the
-        // filter's lag times its rate of change. The count difference is
-        // the mean of α̇ over the period, so γ̇_b is taken as the period's
-        // trapezoid mean too (a half-sample mismatch would leave T/2·γ̈_b).
-        let pitch_mean = F::of(0.5) * (b.pitch_rate + self.last_pitch_rate);
-        self.last_pitch_rate = b.pitch_rate;
-        self.motor_rate =
-            self.motor_rate + self.rate_weight * (raw_rate - pitch_mean - self.motor_rate);
         let counted = F::of(f64::from(count)) * self.radians_per_count;
         if !status.ready || !self.estimate.status.ready {
             // Until (and at) the end of the calibration the encoder's origin

@@ -309,6 +309,8 @@ impl<F: Real> Onboard<F> {
                     attitude: AttitudeConfig {
                         time_constant: F::of(e.attitude_time_constant),
                         gravity: F::of(robot.gravity),
+                        // The controller's R: the estimator knows the model, not the robot.
+                        shell_radius: F::of(model.shell_radius),
                         ..AttitudeConfig::new(F::of(period))
                     },
                     encoder: EncoderConfig {

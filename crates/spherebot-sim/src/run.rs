@@ -218,6 +218,12 @@ trait RunPlant {
     fn state(&self) -> State<f64>;
     /// What the sensor model is given.
     fn observed(&self) -> State<f64>;
+    /// What the on-board estimator's error is measured against: the states
+    /// its sensors define (on the 3D plant the heading frame's, which a box
+    /// IMU without a heading gives; the world frame's x1 grows in a turn).
+    fn estimated(&self) -> State<f64> {
+        self.state()
+    }
     /// The pendulum angles of (16) with the true Ξ at the current l1, l2;
     /// called once per step before [`RunPlant::advance`].
     fn true_reference(&mut self, disturbance: [f64; 2]) -> [f64; 2];
@@ -382,6 +388,9 @@ impl RunPlant for ThreeD {
             Observe::HeadingFrame => self.plant.heading_frame_state(&self.state),
         }
     }
+    fn estimated(&self) -> State<f64> {
+        self.plant.heading_frame_state(&self.state)
+    }
     fn true_reference(&mut self, disturbance: [f64; 2]) -> [f64; 2] {
         let terms = CoupledTerms::with(&self.mass, &self.x);
         [
@@ -519,7 +528,11 @@ fn run_loop<F: Real, P: RunPlant, B>(
             let measured = match &mut onboard {
                 Some(o) => {
                     let signals = plant.box_signals(torque, disturbance);
-                    o.measure(&plant.state(), &signals, sensor.measure(&plant.observed()))
+                    o.measure(
+                        &plant.estimated(),
+                        &signals,
+                        sensor.measure(&plant.observed()),
+                    )
                 }
                 None => sensor.measure(&plant.observed()),
             };

@@ -35,6 +35,8 @@ pub fn estimator(hw: &HardwareParams<f32>) -> EstimatorConfig<f32> {
     EstimatorConfig {
         attitude: AttitudeConfig {
             gravity: GRAVITY,
+            // The rolling and turning accelerations are taken out of the accelerometer.
+            shell_radius: spherebot_core::RobotParams::<f32>::SECTION4.shell_radius,
             ..AttitudeConfig::new(PERIOD)
         },
         encoder: EncoderConfig {
