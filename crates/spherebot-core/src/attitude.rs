@@ -50,8 +50,9 @@
 //! than the tolerance (a bump, a fall) updates from the gyro alone. The
 //! heading itself is not estimated here ([`crate::heading`] integrates ψ̇).
 //!
-//! Cost of the compensation per sample: ~30 multiplies/adds, one divide
-//! (1/cos λ) and one more sincos of λ (the pitch's is already there).
+//! Cost over the uncompensated filter, per sample: one sincos of λ (the
+//! pitch's was already there), one divide (1/cos λ), 17 multiplies and 12
+//! additions or subtractions (docs/HARDWARE.md counts them).
 
 use crate::kinematics::BoxAttitude;
 use crate::params::{require_non_negative, require_positive, ParamError, Problem};
@@ -195,6 +196,8 @@ pub struct AttitudeStatus {
 pub struct AttitudeFilter<F> {
     config: AttitudeConfig<F>,
     weight: F,
+    /// 1/T (the velocity's difference is a rate without a divide per sample).
+    per_period: F,
     count: u16,
     gyro_sum: [F; 3],
     gyro_square_sum: [F; 3],
@@ -244,6 +247,7 @@ impl<F: Real> AttitudeFilter<F> {
     pub fn from_checked(config: AttitudeConfig<F>) -> Self {
         Self {
             weight: config.time_constant / (config.time_constant + config.period),
+            per_period: F::one() / config.period,
             config,
             count: 0,
             gyro_sum: [F::zero(); 3],
@@ -347,8 +351,8 @@ impl<F: Real> AttitudeFilter<F> {
         let velocity = [radius * cl * (s + sl * heading_rate), radius * lean_rate];
         let accel_h = match self.velocity {
             Some(last) => [
-                (velocity[0] - last[0]) / c.period - heading_rate * velocity[1],
-                (velocity[1] - last[1]) / c.period + heading_rate * velocity[0],
+                (velocity[0] - last[0]) * self.per_period - heading_rate * velocity[1],
+                (velocity[1] - last[1]) * self.per_period + heading_rate * velocity[0],
             ],
             None => [-heading_rate * velocity[1], heading_rate * velocity[0]],
         };

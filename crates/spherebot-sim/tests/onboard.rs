@@ -106,9 +106,9 @@ fn estimated_states_through_the_actuator_models_balance_the_robot() {
     let r = log.onboard.unwrap();
     let e = r.estimation_error.unwrap();
     // Angles x1, x3 within 1 cm of lean at R = 0.175 m (≈ 0.01 rad); x7
-    // carries the box pitch's error from the shell's forward acceleration,
-    // which the accelerometer reads as tilt (not compensated): measured
-    // 1.02e-2 since x6 filters α̇ − γ̇_b together (9.6e-3 before).
+    // carried the box pitch's error from the shell's forward acceleration
+    // (1.02e-2) until the attitude filter compensated it; the tighter
+    // bounds from the sensor's floor are tests/estimator_accuracy.rs'.
     for (i, bound) in [(0, 0.01), (2, 0.01), (6, 0.011)] {
         assert!(e.p95[i] < bound, "x{} p95 {}", i + 1, e.p95[i]);
     }
