@@ -260,8 +260,11 @@ pub struct Onboard<F> {
     /// The horn angle the servo acts on: `horn` as of the last frame start.
     latched_horn: f64,
     steps_per_frame: u64,
+    steps_per_control: u64,
     step_count: u64,
-    servo_target: f64,
+    /// β predicted by the last servo command one period after it and at
+    /// its frame's end, and the step it was computed at.
+    servo_prediction: (f64, f64, u64),
     command: [f64; 2],
     delivered: [f64; 2],
     steps: u32,
@@ -360,8 +363,9 @@ impl<F: Real> Onboard<F> {
             horn,
             latched_horn: horn,
             steps_per_frame: (hardware.servo.frame_period / step).round().max(1.0) as u64,
+            steps_per_control: (period / step).round().max(1.0) as u64,
             step_count: 0,
-            servo_target: beta,
+            servo_prediction: (beta, beta, 0),
             command: [0.0; 2],
             delivered: [0.0; 2],
             steps: 0,
@@ -395,7 +399,12 @@ impl<F: Real> Onboard<F> {
         };
         let count = (signals.joints.motor * self.counts_per_radian).round() as i32;
         let servo = if self.actuators.is_some() {
-            self.servo_target
+            let (next, end, at) = self.servo_prediction;
+            if self.step_count - at <= self.steps_per_control {
+                next
+            } else {
+                end
+            }
         } else {
             signals.joints.servo
         };
@@ -418,12 +427,21 @@ impl<F: Real> Onboard<F> {
         self.command = torque;
         let Some(a) = &self.actuators else { return };
         let m = measured.map(F::of);
-        let s = a
-            .servo_drive
-            .command(&m, F::of(torque[0]), F::of(estimate[0]));
-        self.horn = s.angle.to_f64_lossy();
-        self.servo_target = s.pendulum_angle.to_f64_lossy();
-        self.report.servo_saturated += u64::from(s.saturated || s.bad_input);
+        // One inverse per frame: only for the command the servo latches
+        // (the next frame starts before the next command is due).
+        let to_frame = self.step_count.next_multiple_of(self.steps_per_frame) - self.step_count;
+        if to_frame < self.steps_per_control {
+            let s = a
+                .servo_drive
+                .command(&m, F::of(torque[0]), F::of(estimate[0]));
+            self.horn = s.angle.to_f64_lossy();
+            self.servo_prediction = (
+                s.pendulum_angle.to_f64_lossy(),
+                s.frame_end_angle.to_f64_lossy(),
+                self.step_count,
+            );
+            self.report.servo_saturated += u64::from(s.saturated || s.bad_input);
+        }
         // α̇ = γ̇_b + θ̇ ≈ x8 + x6 (exact at zero lean).
         let d = a.motor_drive.duty(F::of(torque[1]), m[5] + m[7]);
         self.duty = d.duty.to_f64_lossy();
@@ -517,11 +535,90 @@ mod tests {
         for _ in 1..100 {
             o.torque(&j, [0.0; 2]);
         }
-        o.command(&x, [1.0, 0.0], [0.0; 2]); // at 10 ms, mid-frame
-        for _ in 100..200 {
+        // At 10 ms the next command (due at 20 ms, with the frame) supersedes
+        // this one: the inverse is not run.
+        o.command(&x, [1.0, 0.0], [0.0; 2]);
+        assert_eq!(o.horn, o.latched_horn);
+        for _ in 100..150 {
+            assert_eq!(o.torque(&j, [0.0; 2])[0], held);
+        }
+        o.command(&x, [1.0, 0.0], [0.0; 2]); // at 15 ms: the last before the frame
+        for _ in 150..200 {
             assert_eq!(o.torque(&j, [0.0; 2])[0], held);
         }
         let fresh = o.torque(&j, [0.0; 2])[0]; // 20 ms: the new frame
         assert!((fresh - held).abs() > 0.1, "{held} {fresh}");
+    }
+
+    /// The core's servo inverse, then the servo model pushing the nonlinear
+    /// coupled plant (RK4, 1e-5 s) over one frame: the mean τx is the one
+    /// asked for up to the inverse's freezing of (6) over the frame and
+    /// its β = x1 + x3 (exact at γ = 0): within 1 % of Ξx = 3.69 N·m at
+    /// 20 ms and 10 ms frames, ten times better than the static hold.
+    #[test]
+    fn the_servo_inverse_delivers_the_frame_mean_torque() {
+        let p = RobotParams::<f64>::section4();
+        let plant = spherebot_core::Plant::new(p);
+        let miss = |x0: State<f64>, tau: f64, xi: f64, frame: f64, naive: bool| {
+            let mut hw = HardwareParams::<f64>::default();
+            hw.servo.stall_torque = 3.43;
+            hw.servo.no_load_speed = 8.06;
+            hw.servo.frame_period = frame;
+            let drive = ServoDrive::new(&hw, &p, 0.01).unwrap();
+            let servo = Servo::new(&hw);
+            let mut c = drive.command(&x0, tau, xi);
+            assert!(!c.bad_input && !c.saturated);
+            if naive {
+                // The static hold: the lead for τx with the pendulum still.
+                let beta = BoxSignals::decoupled_joints(&x0).servo;
+                c.angle = hw.cable_ratio * beta + holding_error(&hw, tau);
+            }
+            let torque = |x: &State<f64>| {
+                let j = BoxSignals::decoupled_joints(x);
+                servo.pendulum_torque(c.angle, j.servo, j.servo_rate)
+            };
+            let f = |x: &State<f64>| plant.derivative(x, [torque(x), 0.0], [xi, 0.5]);
+            let h = 1e-5;
+            let mut x = x0;
+            let mut sum = 0.0;
+            let n = (frame / h).round() as usize;
+            for _ in 0..n {
+                // Simpson's rule over the step for the mean torque.
+                let k1 = f(&x);
+                let x2: State<f64> = core::array::from_fn(|i| x[i] + 0.5 * h * k1[i]);
+                let k2 = f(&x2);
+                let k3 = f(&core::array::from_fn(|i| x[i] + 0.5 * h * k2[i]));
+                let x4: State<f64> = core::array::from_fn(|i| x[i] + h * k3[i]);
+                let k4 = f(&x4);
+                let next = core::array::from_fn(|i| {
+                    x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                });
+                sum += h / 6.0 * (torque(&x) + 4.0 * torque(&x2) + torque(&next));
+                x = next;
+            }
+            sum / frame - tau
+        };
+        // The operating point (nearly still: the static hold is nearly right
+        // there too), then three moving states.
+        let cases = [
+            ([0.0, 0.0, 0.525, 0.0, 0.0, 0.5, 0.078, 0.0], 3.6, 3.69),
+            ([0.01, 0.05, 0.3, 0.4, 1.0, 0.5, 0.0, 0.0], 2.0, 3.69),
+            ([-0.3, 0.2, 0.6, -0.5, 0.0, 0.3, 0.05, 0.1], 4.0, 3.69),
+            ([0.0, -0.1, -0.2, -0.3, 0.0, 0.0, 0.1, 0.2], -1.0, 0.0),
+        ];
+        let misses: Vec<[f64; 2]> = cases
+            .iter()
+            .map(|&(x, tau, xi)| [0.02, 0.01].map(|f| miss(x, tau, xi, f, false)))
+            .collect();
+        let naive: Vec<f64> = cases
+            .iter()
+            .map(|&(x, tau, xi)| miss(x, tau, xi, 0.02, true))
+            .collect();
+        for (k, (m, n)) in misses.iter().zip(&naive).enumerate() {
+            assert!(m[0].abs().max(m[1].abs()) < 0.01 * 3.69, "case {k}: {m:?}");
+            // Moving, without the frame's motion and the speed term the miss
+            // is ten times larger.
+            assert!(k == 0 || n.abs() > 10.0 * m[0].abs(), "case {k}: {n} {m:?}");
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! Torque to PWM through spherebot-core's inverses of the actuator models
-//! (docs/HARDWARE.md): τx → the servo position that takes the pendulum
-//! where τx would in one period ([`ServoDrive`]) → its pulse
+//! (docs/HARDWARE.md): τx → the servo position whose 20 ms frame delivers
+//! τx on average ([`ServoDrive`]) → its pulse
 //! (`HobbyServo::pulse`); τy → the duty that makes τy at the encoder's
 //! speed ([`MotorDrive`]). The same code `spherebot simulate` runs with
 //! `[hardware]`.
