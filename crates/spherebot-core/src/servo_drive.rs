@@ -183,7 +183,8 @@ impl<F: Real> ServoDrive<F> {
         let gain = e_f * s_f;
         // ė(F) no longer responds to the command (a servo too stiff for its frame,
         // or a model whose pendulum does not respond to τx): nothing to invert.
-        if !(b > F::zero()) || !(gain > F::of(1e-3) * frame) {
+        let usable = b > F::zero() && gain > F::of(1e-3) * frame; // false for NaN
+        if !usable {
             return bad;
         }
         let v_end = v0 + frame * (a + b * torque);
@@ -203,7 +204,9 @@ impl<F: Real> ServoDrive<F> {
         };
         let wanted = self.ratio * (beta + lead) + sv.deadband * sign;
         let angle = wanted.max(-sv.range).min(sv.range);
-        if !angle.finite() {
+        let (pendulum_angle, frame_end_angle) = (beta + moved_t, beta + moved_f);
+        // Absurd finite input overflows somewhere: centred, as for bad input.
+        if !(angle.finite() & pendulum_angle.finite() & frame_end_angle.finite()) {
             return bad;
         }
         let band = sv.proportional_band;
@@ -212,8 +215,8 @@ impl<F: Real> ServoDrive<F> {
             angle != wanted || start.abs() > band || end.abs() > band || drive.abs() > F::one();
         ServoCommand {
             angle,
-            pendulum_angle: beta + moved_t,
-            frame_end_angle: beta + moved_f,
+            pendulum_angle,
+            frame_end_angle,
             saturated,
             bad_input: false,
         }

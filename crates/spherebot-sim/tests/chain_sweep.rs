@@ -11,7 +11,7 @@ use spherebot_sim::sweep::{run_sweep, Sweep};
 use std::sync::atomic::AtomicBool;
 
 /// Every robot survives the start and the first friction ramp; the
-/// estimator's errors stay small from switch-on (p95 of x3 below 0.01 rad,
+/// estimator's errors stay small from switch-on (p95 of x3 below 0.015 rad,
 /// of x6 below 0.1 rad/s: 0.4 before x6 low-passed α̇ − γ̇_b together).
 /// The speed: section 4's bound (max |x6 − θ̇d| ≤ 0.5 rad/s after 6 s) is
 /// not met by every robot yet (measured up to 0.60 in these six, 0.6–0.75
@@ -39,7 +39,11 @@ fn robots_off_the_model_balance_through_the_chain_from_switch_on() {
             .estimation_error
             .as_ref()
             .unwrap();
-        assert!(e.p95[2] < 0.01, "run {}: x3 p95 {}", r.index, e.p95[2]);
+        // 0.015: since the servo delivers τx over its frame the pendulum
+        // moves as asked and the estimator's servo model (a lag toward the
+        // command) misses more of it: measured 6.9e-3–1.33e-2 in these six
+        // (2.5e-3–7.3e-3 before).
+        assert!(e.p95[2] < 0.015, "run {}: x3 p95 {}", r.index, e.p95[2]);
         assert!(e.p95[5] < 0.1, "run {}: x6 p95 {}", r.index, e.p95[5]);
     }
     assert!(within >= 4, "{within} of 6 within the e6 bound");
