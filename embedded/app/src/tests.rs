@@ -1,0 +1,319 @@
+//! The application against a fake board: an MPU6050 at rest (noisy words,
+//! or failing on demand), an encoder, the outputs recorded, the link's
+//! bytes both ways, a clock.
+
+use super::*;
+use spherebot_link::board::MPU6050_ADDRESS;
+use spherebot_link::{Command, Decoder, Message};
+use std::collections::VecDeque;
+use std::vec::Vec;
+
+/// The fake board.
+struct Fake {
+    /// The IMU answers (false: every transfer is not acknowledged).
+    imu_present: bool,
+    /// The burst repeats the same words (a frozen sensor).
+    frozen: bool,
+    /// The box's tilt the accelerometer sees, rad (about the sensor's x).
+    tilt: f32,
+    rng: u32,
+    register: u8,
+    count: i32,
+    servo: u16,
+    duty: i16,
+    rx: VecDeque<u8>,
+    tx: Vec<u8>,
+    us: u32,
+    led: bool,
+}
+
+impl Fake {
+    fn new() -> Self {
+        Self {
+            imu_present: true,
+            frozen: false,
+            tilt: 0.0,
+            rng: 12345,
+            register: 0,
+            count: 0,
+            servo: 0,
+            duty: 99,
+            rx: VecDeque::new(),
+            tx: Vec::new(),
+            us: 0,
+            led: false,
+        }
+    }
+    /// Noise of ±4 LSB (xorshift).
+    fn noise(&mut self) -> i16 {
+        self.rng ^= self.rng << 13;
+        self.rng ^= self.rng >> 17;
+        self.rng ^= self.rng << 5;
+        (self.rng % 9) as i16 - 4
+    }
+    fn send(&mut self, c: Command) {
+        let mut b = [0u8; 32];
+        let n = c.encode(&mut b).unwrap();
+        self.rx.extend(&b[..n]);
+    }
+}
+
+impl Board for Fake {
+    fn i2c_write(&mut self, address: u8, bytes: &[u8]) -> Result<(), BusError> {
+        if !self.imu_present || address != MPU6050_ADDRESS {
+            return Err(BusError);
+        }
+        self.register = bytes[0];
+        Ok(())
+    }
+    fn i2c_read(&mut self, address: u8, register: u8, buf: &mut [u8]) -> Result<(), BusError> {
+        if !self.imu_present || address != MPU6050_ADDRESS {
+            return Err(BusError);
+        }
+        if register == mpu6050::WHO_AM_I {
+            buf[0] = 0x68;
+            return Ok(());
+        }
+        assert_eq!((register, buf.len()), (mpu6050::ACCEL_XOUT_H, 14));
+        let g = 16384.0;
+        let (s, c) = (libm_sin(self.tilt), libm_cos(self.tilt));
+        let mut words = [0.0, g * s, g * c, 0.0, 0.0, 0.0, 0.0].map(|w: f32| w as i16);
+        if !self.frozen {
+            for w in words.iter_mut() {
+                *w += self.noise();
+            }
+        }
+        for (i, w) in words.iter().enumerate() {
+            buf[2 * i..2 * i + 2].copy_from_slice(&w.to_be_bytes());
+        }
+        Ok(())
+    }
+    fn encoder_count(&mut self) -> i32 {
+        self.count
+    }
+    fn set_servo_half_us(&mut self, half_us: u16) {
+        self.servo = half_us;
+    }
+    fn set_motor_duty(&mut self, duty: i16) {
+        self.duty = duty;
+    }
+    fn read_byte(&mut self) -> Option<u8> {
+        self.rx.pop_front()
+    }
+    fn write(&mut self, bytes: &[u8]) -> bool {
+        self.tx.extend_from_slice(bytes);
+        true
+    }
+    fn micros(&mut self) -> u32 {
+        self.us = self.us.wrapping_add(100);
+        self.us
+    }
+    fn run_led(&mut self, on: bool) {
+        self.led = on;
+    }
+}
+
+fn libm_sin(x: f32) -> f32 {
+    (x as f64).sin() as f32
+}
+fn libm_cos(x: f32) -> f32 {
+    (x as f64).cos() as f32
+}
+
+/// Runs `n` periods with a heartbeat every `beat` periods (0: none);
+/// returns every telemetry frame sent.
+fn run(app: &mut App, b: &mut Fake, n: usize, beat: usize) -> Vec<Telemetry> {
+    let mut d = Decoder::<Telemetry, TELEMETRY_FRAME>::new();
+    let mut out = Vec::new();
+    for k in 0..n {
+        if beat > 0 && k % beat == 0 {
+            b.send(Command::Heartbeat);
+        }
+        app.period(b);
+        app.end_period(b, false);
+        for byte in b.tx.drain(..) {
+            d.push(byte);
+        }
+        while let Some(t) = d.next_message() {
+            out.push(t);
+        }
+    }
+    out
+}
+
+fn off(t: &Telemetry) -> bool {
+    t.servo_half_us == NEUTRAL && t.motor_duty == 0
+}
+
+/// Calibrated (1 s of samples) and started: the loop closes.
+fn running() -> (App, Fake) {
+    let mut app = App::new(false);
+    let mut b = Fake::new();
+    b.tilt = 0.3;
+    run(&mut app, &mut b, 110, 10);
+    b.send(Command::Start);
+    let t = run(&mut app, &mut b, 5, 2);
+    assert_eq!(t.last().unwrap().mode, Mode::Running, "{:?}", t.last());
+    (app, b)
+}
+
+/// Every period sends one frame; idle with the outputs off; the estimate
+/// is not ready over the gyro calibration's first second and ready after.
+#[test]
+fn boots_idle_and_calibrates_in_one_second() {
+    let mut app = App::new(false);
+    let mut b = Fake::new();
+    let t = run(&mut app, &mut b, 150, 10);
+    assert_eq!(t.len(), 150);
+    for (k, f) in t.iter().enumerate() {
+        assert_eq!(f.period, k as u32);
+        assert_eq!(f.mode, Mode::Idle);
+        assert!(off(f), "{f:?}");
+    }
+    assert!(t[50].faults & faults::ESTIMATE_NOT_READY != 0);
+    assert!(
+        t[149].faults & faults::ESTIMATE_NOT_READY == 0,
+        "{:?}",
+        t[149]
+    );
+    assert_eq!(b.duty, 0);
+    assert_eq!(b.servo, NEUTRAL);
+}
+
+/// Start before the calibration ends: failsafe (not ready) until it does,
+/// then the loop closes from the pose with the ramp's setpoint at the
+/// measured lean, and the servo and motor are driven.
+#[test]
+fn a_start_during_calibration_closes_the_loop_when_ready() {
+    let mut app = App::new(false);
+    let mut b = Fake::new();
+    b.tilt = 0.3;
+    b.send(Command::Start);
+    let t = run(&mut app, &mut b, 130, 10);
+    assert_eq!(t[10].mode, Mode::Failsafe);
+    assert!(off(&t[10]));
+    let first = t.iter().position(|f| f.mode == Mode::Running).unwrap();
+    assert!((95..=110).contains(&first), "{first}");
+    let f = &t[first];
+    // The ramp starts at the pose: x1d = x̂1, θ̇d = x̂6.
+    assert_eq!(f.setpoint.lean, f.state[0]);
+    assert_eq!(f.setpoint.velocity, f.state[5]);
+    assert!(t[first + 10].servo_half_us != NEUTRAL);
+    assert!(t.last().unwrap().torque.iter().all(|v| v.is_finite()));
+    assert!(b.led);
+}
+
+/// No command frame for more than the link timeout: failsafe, outputs
+/// off, latched until the next Start, which closes the loop again.
+#[test]
+fn link_loss_fails_safe_until_the_next_start() {
+    let (mut app, mut b) = running();
+    let t = run(&mut app, &mut b, 60, 0);
+    let last = t.last().unwrap();
+    assert_eq!(last.mode, Mode::Failsafe);
+    assert!(last.faults & faults::LINK_TIMEOUT != 0);
+    assert!(off(last));
+    assert!(!b.led);
+    let t = run(&mut app, &mut b, 10, 5);
+    assert!(
+        t.last().unwrap().faults & faults::LINK_TIMEOUT != 0,
+        "still latched"
+    );
+    b.send(Command::Start);
+    let t = run(&mut app, &mut b, 3, 2);
+    assert_eq!(t.last().unwrap().mode, Mode::Running);
+}
+
+/// The IMU stops acknowledging: IMU_BUS, failsafe, outputs off; it is
+/// re-probed every period and the loop closes again when it answers.
+#[test]
+fn imu_nack_fails_safe_and_recovers() {
+    let (mut app, mut b) = running();
+    b.imu_present = false;
+    let t = run(&mut app, &mut b, 5, 2);
+    for f in &t {
+        assert!(f.faults & faults::IMU_BUS != 0);
+        assert_eq!(f.mode, Mode::Failsafe);
+        assert!(off(f));
+    }
+    b.imu_present = true;
+    let t = run(&mut app, &mut b, 3, 2);
+    assert_eq!(t.last().unwrap().mode, Mode::Running);
+}
+
+/// Identical bursts five periods in a row: IMU_FROZEN, failsafe.
+#[test]
+fn a_frozen_imu_fails_safe() {
+    let (mut app, mut b) = running();
+    b.frozen = true;
+    let t = run(&mut app, &mut b, 8, 2);
+    let first = t
+        .iter()
+        .position(|f| f.faults & faults::IMU_FROZEN != 0)
+        .unwrap();
+    assert_eq!(first, FROZEN_PERIODS as usize);
+    assert_eq!(t[first].mode, Mode::Failsafe);
+    assert!(off(&t[first]));
+}
+
+/// A period that ends after the next tick: the next one reports OVERRUN
+/// and keeps the outputs off; the count goes up.
+#[test]
+fn an_overrun_fails_safe_for_a_period() {
+    let (mut app, mut b) = running();
+    app.period(&mut b);
+    app.end_period(&mut b, true);
+    b.tx.clear();
+    app.period(&mut b);
+    let r = app.report();
+    assert!(r.faults & faults::OVERRUN != 0);
+    assert_eq!(r.mode, Mode::Failsafe);
+    assert_eq!(r.overruns, 1);
+    assert!(off(r));
+    app.end_period(&mut b, false);
+    let t = run(&mut app, &mut b, 2, 1);
+    assert_eq!(t.last().unwrap().mode, Mode::Running);
+}
+
+/// Start and Setpoint in one burst: both taken; a NaN, infinite or 1e30
+/// setpoint is refused with SETPOINT_REFUSED and never stored.
+#[test]
+fn setpoints_in_a_burst_are_kept_and_bad_ones_refused() {
+    let mut app = App::new(false);
+    let mut b = Fake::new();
+    let good = Setpoint {
+        velocity: 0.3,
+        lean: 0.1,
+    };
+    b.send(Command::Start);
+    b.send(Command::Setpoint(good));
+    let t = run(&mut app, &mut b, 1, 0);
+    assert_eq!(t[0].setpoint, good);
+    for v in [f32::NAN, f32::INFINITY, 1e30] {
+        b.send(Command::Setpoint(Setpoint {
+            velocity: v,
+            lean: 0.0,
+        }));
+        let t = run(&mut app, &mut b, 1, 0);
+        assert!(t[0].faults & faults::SETPOINT_REFUSED != 0, "{v}");
+        assert_eq!(t[0].setpoint, good, "{v}");
+    }
+}
+
+/// A servo jog and a motor duty are applied while idle, refused while
+/// running (BRINGUP_REFUSED, the controller's outputs kept).
+#[test]
+fn bringup_only_while_idle() {
+    let mut app = App::new(false);
+    let mut b = Fake::new();
+    b.send(Command::ServoJog { half_us: 3400 });
+    b.send(Command::MotorDuty { duty: 20 });
+    let t = run(&mut app, &mut b, 2, 0);
+    assert_eq!((t[1].servo_half_us, t[1].motor_duty), (3400, 20));
+    assert_eq!((b.servo, b.duty), (3400, 20));
+    let (mut app, mut b) = running();
+    b.send(Command::ServoJog { half_us: 3400 });
+    let t = run(&mut app, &mut b, 1, 0);
+    assert!(t[0].faults & faults::BRINGUP_REFUSED != 0);
+    assert_eq!(t[0].mode, Mode::Running);
+}
