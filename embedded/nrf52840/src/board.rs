@@ -1,0 +1,333 @@
+//! The Nano 33 BLE under spherebot-app's [`Board`]: TWIM0 to the MPU6050
+//! (nrf52840-hal's blocking transfers), QDEC for the encoder, PWM0 for
+//! the servo (50 Hz, 1 µs steps), PWM1 and a GPIO for the motor bridge,
+//! UARTE0 for the link (EasyDMA both ways: a 256-byte receive ring whose
+//! fill TIMER1 counts through PPI, so that no byte is lost while the
+//! period computes; one frame sent in the background), TIMER0 as the
+//! microsecond clock and the period tick.
+
+use crate::pins;
+use core::sync::atomic::{compiler_fence, Ordering};
+use embedded_hal::digital::OutputPin;
+use nrf52840_hal::gpio::{Output, Pin, PushPull};
+use nrf52840_hal::pac;
+use nrf52840_hal::twim::Twim;
+use spherebot_app::{Board, BusError};
+
+/// The receive ring, bytes (a power of two: the count's low bits index it).
+pub const RX_RING: usize = 256;
+/// The transmit buffer, bytes (one telemetry frame).
+pub const TX_BUFFER: usize = 128;
+/// PWM0's top at 1 MHz: the servo's 20 ms frame.
+pub const SERVO_TOP: u16 = 20_000;
+/// PWM1's top at 16 MHz: 15.7 kHz, four counts per duty step.
+pub const MOTOR_TOP: u16 = 1_020;
+
+/// The RAM the peripherals' EasyDMA reads and writes.
+pub struct Dma {
+    /// UARTE0's receive ring.
+    pub rx: [u8; RX_RING],
+    /// UARTE0's transmit buffer.
+    pub tx: [u8; TX_BUFFER],
+    /// PWM0's sequence: the servo's compare value.
+    pub servo: [u16; 1],
+    /// PWM1's sequence: the motor's compare value.
+    pub motor: [u16; 1],
+}
+
+/// The board's peripherals.
+pub struct Nano33Ble {
+    pub(crate) twim: Twim<pac::TWIM0>,
+    pub(crate) qdec: pac::QDEC,
+    pub(crate) pwm0: pac::PWM0,
+    pub(crate) pwm1: pac::PWM1,
+    pub(crate) uarte: pac::UARTE0,
+    pub(crate) timer0: pac::TIMER0,
+    pub(crate) timer1: pac::TIMER1,
+    pub(crate) motor_dir: Pin<Output<PushPull>>,
+    pub(crate) led: Pin<Output<PushPull>>,
+    pub(crate) awake: Pin<Output<PushPull>>,
+    pub(crate) dma: &'static mut Dma,
+    /// The encoder's count so far (QDEC's accumulator is emptied every period).
+    count: i32,
+    /// Bytes of the ring already read.
+    rx_read: u32,
+    /// A transmission was started (ENDTX not yet seen).
+    tx_busy: bool,
+}
+
+/// A PSEL register's value: connected, `port`.`pin`.
+fn psel((port, pin): (u8, u8)) -> u32 {
+    (u32::from(port) << 5) | u32::from(pin)
+}
+
+impl Nano33Ble {
+    /// Configures every peripheral; the outputs start off (servo at
+    /// neutral, motor at zero duty, direction low).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        twim: Twim<pac::TWIM0>,
+        qdec: pac::QDEC,
+        pwm0: pac::PWM0,
+        pwm1: pac::PWM1,
+        uarte: pac::UARTE0,
+        timer0: pac::TIMER0,
+        timer1: pac::TIMER1,
+        ppi: &pac::PPI,
+        motor_dir: Pin<Output<PushPull>>,
+        led: Pin<Output<PushPull>>,
+        awake: Pin<Output<PushPull>>,
+        dma: &'static mut Dma,
+    ) -> Self {
+        // TIMER0: 1 MHz, 32 bits, free running (the clock and the tick).
+        timer0.mode.write(|w| w.mode().timer());
+        timer0.bitmode.write(|w| w.bitmode()._32bit());
+        timer0.prescaler.write(|w| unsafe { w.prescaler().bits(4) });
+        timer0.tasks_clear.write(|w| w.tasks_clear().set_bit());
+        timer0.tasks_start.write(|w| w.tasks_start().set_bit());
+
+        // QDEC: 128 µs sampling, no LED, debounce off (the encoder's edges
+        // are clean), started.
+        qdec.psel
+            .a
+            .write(|w| unsafe { w.bits(psel(pins::ENCODER_A)) });
+        qdec.psel
+            .b
+            .write(|w| unsafe { w.bits(psel(pins::ENCODER_B)) });
+        qdec.sampleper.write(|w| w.sampleper()._128us());
+        qdec.enable.write(|w| w.enable().enabled());
+        qdec.tasks_start.write(|w| w.tasks_start().set_bit());
+
+        // PWM0: the servo, 1 MHz up-counter, top 20 000 (20 ms), one
+        // common compare value; the output high for the value's µs.
+        dma.servo = [(spherebot_app::NEUTRAL / 2) | 0x8000];
+        pwm0.psel.out[0].write(|w| unsafe { w.bits(psel(pins::SERVO)) });
+        pwm0.mode.write(|w| w.updown().up());
+        pwm0.prescaler.write(|w| w.prescaler().div_16());
+        pwm0.countertop
+            .write(|w| unsafe { w.countertop().bits(SERVO_TOP) });
+        pwm0.decoder
+            .write(|w| w.load().common().mode().refresh_count());
+        pwm0.loop_.write(|w| w.cnt().disabled());
+        pwm0.seq0
+            .ptr
+            .write(|w| unsafe { w.bits(dma.servo.as_ptr() as u32) });
+        pwm0.seq0.cnt.write(|w| unsafe { w.bits(1) });
+        pwm0.seq0.refresh.write(|w| unsafe { w.bits(0) });
+        pwm0.seq0.enddelay.write(|w| unsafe { w.bits(0) });
+        pwm0.enable.write(|w| w.enable().enabled());
+        pwm0.tasks_seqstart[0].write(|w| w.tasks_seqstart().set_bit());
+
+        // PWM1: the motor, 16 MHz, top 1 020; zero duty.
+        dma.motor = [0x8000];
+        pwm1.psel.out[0].write(|w| unsafe { w.bits(psel(pins::MOTOR_PWM)) });
+        pwm1.mode.write(|w| w.updown().up());
+        pwm1.prescaler.write(|w| w.prescaler().div_1());
+        pwm1.countertop
+            .write(|w| unsafe { w.countertop().bits(MOTOR_TOP) });
+        pwm1.decoder
+            .write(|w| w.load().common().mode().refresh_count());
+        pwm1.loop_.write(|w| w.cnt().disabled());
+        pwm1.seq0
+            .ptr
+            .write(|w| unsafe { w.bits(dma.motor.as_ptr() as u32) });
+        pwm1.seq0.cnt.write(|w| unsafe { w.bits(1) });
+        pwm1.seq0.refresh.write(|w| unsafe { w.bits(0) });
+        pwm1.seq0.enddelay.write(|w| unsafe { w.bits(0) });
+        pwm1.enable.write(|w| w.enable().enabled());
+        pwm1.tasks_seqstart[0].write(|w| w.tasks_seqstart().set_bit());
+
+        // UARTE0: 115 200 Bd, 8N1, no flow control.
+        uarte
+            .psel
+            .txd
+            .write(|w| unsafe { w.bits(psel(pins::UART_TX)) });
+        uarte
+            .psel
+            .rxd
+            .write(|w| unsafe { w.bits(psel(pins::UART_RX)) });
+        uarte.psel.rts.write(|w| w.connect().disconnected());
+        uarte.psel.cts.write(|w| w.connect().disconnected());
+        uarte.baudrate.write(|w| w.baudrate().baud115200());
+        uarte
+            .config
+            .write(|w| w.hwfc().disabled().parity().excluded());
+        uarte.enable.write(|w| w.enable().enabled());
+        // TIMER1 counts received bytes: PPI channel 0, RXDRDY → COUNT.
+        timer1.mode.write(|w| w.mode().counter());
+        timer1.bitmode.write(|w| w.bitmode()._32bit());
+        timer1.tasks_clear.write(|w| w.tasks_clear().set_bit());
+        timer1.tasks_start.write(|w| w.tasks_start().set_bit());
+        ppi.ch[0]
+            .eep
+            .write(|w| unsafe { w.bits(uarte.events_rxdrdy.as_ptr() as u32) });
+        ppi.ch[0]
+            .tep
+            .write(|w| unsafe { w.bits(timer1.tasks_count.as_ptr() as u32) });
+        ppi.chenset.write(|w| w.ch0().set());
+        // The ring: the same buffer again each time it fills (ENDRX → STARTRX).
+        uarte
+            .rxd
+            .ptr
+            .write(|w| unsafe { w.bits(dma.rx.as_ptr() as u32) });
+        uarte
+            .rxd
+            .maxcnt
+            .write(|w| unsafe { w.bits(RX_RING as u32) });
+        uarte.shorts.write(|w| w.endrx_startrx().enabled());
+        compiler_fence(Ordering::SeqCst);
+        uarte.tasks_startrx.write(|w| w.tasks_startrx().set_bit());
+
+        Self {
+            twim,
+            qdec,
+            pwm0,
+            pwm1,
+            uarte,
+            timer0,
+            timer1,
+            motor_dir,
+            led,
+            awake,
+            dma,
+            count: 0,
+            rx_read: 0,
+            tx_busy: false,
+        }
+    }
+
+    /// The period tick at `at` (TIMER0 µs): COMPARE[0] fires then.
+    pub fn set_tick(&mut self, at: u32) {
+        self.timer0.cc[0].write(|w| unsafe { w.bits(at) });
+    }
+
+    /// The tick has come (and is cleared).
+    pub fn tick_passed(&mut self) -> bool {
+        if self.timer0.events_compare[0].read().bits() != 0 {
+            self.timer0.events_compare[0].reset();
+            true
+        } else {
+            false
+        }
+    }
+
+    /// The timing probe (D12): high while the period computes.
+    pub fn awake(&mut self, on: bool) {
+        let _ = if on {
+            self.awake.set_high()
+        } else {
+            self.awake.set_low()
+        };
+    }
+}
+
+/// Outputs off from anywhere (the panic handler): servo neutral, motor
+/// at zero duty, direction low.
+pub fn outputs_off(dma: &mut Dma) {
+    // SAFETY: the program is over or not yet begun; nothing else drives
+    // PWM0, PWM1 or the direction pin.
+    let p = unsafe { pac::Peripherals::steal() };
+    dma.servo = [(spherebot_app::NEUTRAL / 2) | 0x8000];
+    dma.motor = [0x8000];
+    compiler_fence(Ordering::SeqCst);
+    p.PWM0.tasks_seqstart[0].write(|w| w.tasks_seqstart().set_bit());
+    p.PWM1.tasks_seqstart[0].write(|w| w.tasks_seqstart().set_bit());
+    let (port, pin) = pins::MOTOR_DIR;
+    if port == 0 {
+        p.P0.outclr.write(|w| unsafe { w.bits(1 << pin) });
+    } else {
+        p.P1.outclr.write(|w| unsafe { w.bits(1 << pin) });
+    }
+}
+
+impl Board for Nano33Ble {
+    fn i2c_write(&mut self, address: u8, bytes: &[u8]) -> Result<(), BusError> {
+        self.twim.write(address, bytes).map_err(|_| BusError)
+    }
+
+    fn i2c_read(&mut self, address: u8, register: u8, buf: &mut [u8]) -> Result<(), BusError> {
+        self.twim
+            .write_then_read(address, &[register], buf)
+            .map_err(|_| BusError)
+    }
+
+    fn encoder_count(&mut self) -> i32 {
+        self.qdec
+            .tasks_readclracc
+            .write(|w| w.tasks_readclracc().set_bit());
+        let delta = self.qdec.accread.read().bits() as i32;
+        self.count = self.count.wrapping_add(delta);
+        self.count
+    }
+
+    fn set_servo_half_us(&mut self, half_us: u16) {
+        self.dma.servo = [(half_us / 2).min(SERVO_TOP) | 0x8000];
+        compiler_fence(Ordering::SeqCst);
+        self.pwm0.tasks_seqstart[0].write(|w| w.tasks_seqstart().set_bit());
+    }
+
+    fn set_motor_duty(&mut self, duty: i16) {
+        let _ = if duty < 0 {
+            self.motor_dir.set_high()
+        } else {
+            self.motor_dir.set_low()
+        };
+        let counts = (duty.unsigned_abs() * 4).min(MOTOR_TOP);
+        self.dma.motor = [counts | 0x8000];
+        compiler_fence(Ordering::SeqCst);
+        self.pwm1.tasks_seqstart[0].write(|w| w.tasks_seqstart().set_bit());
+    }
+
+    fn read_byte(&mut self) -> Option<u8> {
+        self.timer1.tasks_capture[0].write(|w| w.tasks_capture().set_bit());
+        let received = self.timer1.cc[0].read().bits();
+        if received == self.rx_read {
+            return None;
+        }
+        compiler_fence(Ordering::SeqCst);
+        let b = self.dma.rx[self.rx_read as usize % RX_RING];
+        self.rx_read = self.rx_read.wrapping_add(1);
+        Some(b)
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> bool {
+        if self.tx_busy {
+            if self.uarte.events_endtx.read().bits() == 0 {
+                return false;
+            }
+            self.uarte.events_endtx.reset();
+            self.tx_busy = false;
+        }
+        if bytes.len() > TX_BUFFER {
+            return false;
+        }
+        self.dma.tx[..bytes.len()].copy_from_slice(bytes);
+        self.uarte
+            .txd
+            .ptr
+            .write(|w| unsafe { w.bits(self.dma.tx.as_ptr() as u32) });
+        self.uarte
+            .txd
+            .maxcnt
+            .write(|w| unsafe { w.bits(bytes.len() as u32) });
+        compiler_fence(Ordering::SeqCst);
+        self.uarte
+            .tasks_starttx
+            .write(|w| w.tasks_starttx().set_bit());
+        self.tx_busy = true;
+        true
+    }
+
+    fn micros(&mut self) -> u32 {
+        self.timer0.tasks_capture[1].write(|w| w.tasks_capture().set_bit());
+        self.timer0.cc[1].read().bits()
+    }
+
+    fn run_led(&mut self, on: bool) {
+        let _ = if on {
+            self.led.set_high()
+        } else {
+            self.led.set_low()
+        };
+    }
+}
