@@ -69,15 +69,17 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
     }
 }
 
-/// Paints [__sheap, SP − 64) with PAINT.
+/// Paints [__sheap, SP − 64) with PAINT, a word at a time (__sheap is
+/// word-aligned: cortex-m-rt aligns the sections to 4).
 fn paint_free_ram() {
     let start = core::ptr::addr_of_mut!(__sheap) as usize;
     let sp = cortex_m::register::msp::read() as usize;
+    let word = u32::from_ne_bytes([PAINT; 4]);
     let mut a = start;
-    while a < sp.saturating_sub(64) {
-        // SAFETY: free RAM between the statics and the live stack.
-        unsafe { core::ptr::write_volatile(a as *mut u8, PAINT) };
-        a += 1;
+    while a + 4 <= sp.saturating_sub(64) {
+        // SAFETY: free RAM between the statics and the live stack, aligned.
+        unsafe { core::ptr::write_volatile(a as *mut u32, word) };
+        a += 4;
     }
 }
 
