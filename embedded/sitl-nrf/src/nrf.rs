@@ -162,20 +162,16 @@ impl Timer {
                 self.sync(now);
                 self.running = false;
             }
-            0x008 if v != 0 => {
-                if self.running && self.counter_mode {
-                    self.value = self.value.wrapping_add(1);
-                }
+            0x008 if v != 0 && self.running && self.counter_mode => {
+                self.value = self.value.wrapping_add(1);
             }
             0x00C if v != 0 => {
                 self.value = 0;
                 self.since = now;
                 self.checked = 0;
             }
-            0x040..=0x054 => {
-                if v != 0 {
-                    self.cc[((off - 0x040) / 4) as usize] = self.value(now);
-                }
+            0x040..=0x054 if v != 0 => {
+                self.cc[((off - 0x040) / 4) as usize] = self.value(now);
             }
             0x140..=0x154 => self.events[((off - 0x140) / 4) as usize] = v != 0,
             0x504 => {
@@ -477,13 +473,7 @@ impl Periph {
                     0x14C => u32::from(u.ev_rxstarted),
                     0x150 => u32::from(u.ev_txstarted),
                     0x200 => u.shorts,
-                    0x500 => {
-                        if u.enabled {
-                            8
-                        } else {
-                            0
-                        }
-                    }
+                    0x500 if u.enabled => 8,
                     0x534 => u.rx_ptr,
                     0x538 => u.rx_max,
                     0x53C => u.rx_pos,
@@ -503,13 +493,7 @@ impl Periph {
                     0x160 => u32::from(t.ev_lasttx),
                     0x200 => t.shorts,
                     0x4C4 => t.errorsrc,
-                    0x500 => {
-                        if t.enabled {
-                            6
-                        } else {
-                            0
-                        }
-                    }
+                    0x500 if t.enabled => 6,
                     0x534 => t.rx_ptr,
                     0x538 => t.rx_max,
                     0x53C => t.rx_amount,
@@ -552,7 +536,7 @@ impl Periph {
                 0x500 => self.ppi_en,
                 0x510..=0x5AC => {
                     let i = ((off - 0x510) / 8) as usize;
-                    if off % 8 == 0 {
+                    if off.is_multiple_of(8) {
                         self.ppi_eep[i]
                     } else {
                         self.ppi_tep[i]
@@ -664,7 +648,7 @@ impl Periph {
                 0x508 => self.ppi_en &= !v,
                 0x510..=0x5AC => {
                     let i = ((off - 0x510) / 8) as usize;
-                    if off % 8 == 0 {
+                    if off.is_multiple_of(8) {
                         self.ppi_eep[i] = v;
                     } else {
                         self.ppi_tep[i] = v;
@@ -826,12 +810,8 @@ impl Periph {
                 t.pending_ack = ack;
                 t.done_at = Some(now + cycles);
             }
-            0x014 if v != 0 => {
-                // STOP: the stop condition ends a transfer that is not running.
-                if t.done_at.is_none() {
-                    t.ev_stopped = true;
-                }
-            }
+            // STOP: the stop condition ends a transfer that is not running.
+            0x014 if v != 0 && t.done_at.is_none() => t.ev_stopped = true,
             0x104 => t.ev_stopped = v != 0,
             0x124 => t.ev_error = v != 0,
             0x148 => t.ev_suspended = v != 0,

@@ -1,0 +1,184 @@
+//! The Nano 33 BLE image in the loop (embedded/target/firmware-nano33ble.elf,
+//! or SPHEREBOT_NRF_ELF): boot, timing, the chain from switch-on against
+//! the host runner, and the failsafes.
+
+use spherebot_link::{faults, Mode};
+use spherebot_sim::runner::run_scenario;
+use spherebot_sim::scenario::Scenario;
+use spherebot_sim::sink::NoRows;
+use spherebot_sitl_nrf::bench::{run, Run, Script};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+fn elf() -> PathBuf {
+    std::env::var_os("SPHEREBOT_NRF_ELF").map_or_else(
+        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/firmware-nano33ble.elf"),
+        PathBuf::from,
+    )
+}
+
+fn scenario() -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/switch-on-nano33ble.toml");
+    Scenario::from_file(&path).unwrap()
+}
+
+fn short(duration: f64) -> Scenario {
+    let mut s = scenario();
+    s.duration = duration;
+    s
+}
+
+/// The 20 s run from switch-on, shared by the tests that read it.
+fn full() -> &'static Run {
+    static RUN: OnceLock<Run> = OnceLock::new();
+    RUN.get_or_init(|| run(&elf(), &scenario(), &Script::default()).unwrap())
+}
+
+/// One telemetry frame per 10 ms period with none missing, no overrun,
+/// awake at most 80 % of the period at worst (CPI-1 model), the image's
+/// identity in its ELF, and no peripheral touched that the bench does
+/// not model.
+#[test]
+fn boots_and_keeps_its_100_hz_budget() {
+    let r = full();
+    assert!(r.started);
+    assert!(
+        r.identity
+            .contains("board=nano33ble controller=uesmc preset=robust period_ms=10"),
+        "{}",
+        r.identity
+    );
+    assert!(r.unmodelled.is_empty(), "unmodelled: {:x?}", r.unmodelled);
+    for w in r.telemetry.windows(2) {
+        assert_eq!(
+            w[1].frame.period,
+            w[0].frame.period + 1,
+            "telemetry gap at t = {}",
+            w[0].t
+        );
+    }
+    assert!(r.telemetry.len() >= 2000, "{} frames", r.telemetry.len());
+    assert_eq!(r.telemetry.last().unwrap().frame.overruns, 0);
+    assert!(r.resets.is_empty());
+    assert_eq!(r.link_errors, 0);
+    let worst = r.awake.iter().map(|a| a.instructions).max().unwrap();
+    assert!(worst <= 640_000 * 8 / 10, "awake {worst} cycles of 640 000");
+    let n = r.read_to_pwm.len();
+    assert!(n >= 1900, "{n} running periods with a PWM write");
+    let median = {
+        let mut d = r.read_to_pwm.clone();
+        d.sort_unstable();
+        d[n / 2]
+    };
+    // The image compensates 1 ms (spherebot_app::robot::COMPUTATION_DELAY).
+    assert!(
+        (median as f64 / 64e3 - 1.0).abs() < 0.25,
+        "read→PWM median {} µs",
+        median / 64
+    );
+    println!(
+        "sitl-nrf: flash {} B, static RAM {} B + stack {} B, awake max {worst} instructions, read→PWM median {} µs",
+        r.flash, r.static_ram, r.stack, median / 64
+    );
+}
+
+/// From switch-on the loop closes and stays running (no fault) with the
+/// speed within section 4's bound after 6 s (max |e6| ≤ 0.5 rad/s); the
+/// lean's bound (|x1(20)| ≤ 5e-3) is not met, by the host's chain either
+/// (docs/FIRMWARE.md): the image's x1(20) is checked against the host's.
+#[test]
+fn runs_the_chain_from_switch_on_within_the_speed_bound() {
+    let r = full();
+    let m = &r.metrics;
+    assert_eq!(m.diverged, spherebot_sim::metrics::DivergedField::No(false));
+    let e6 = m.max_abs_e6_after_6s.unwrap();
+    assert!(e6 <= 0.5, "max |e6| after 6 s = {e6}");
+    for f in r.telemetry.iter().filter(|f| f.t >= 0.0) {
+        assert_eq!(
+            f.frame.mode,
+            Mode::Running,
+            "t = {}: faults 0x{:04X}",
+            f.t,
+            f.frame.faults
+        );
+    }
+}
+
+/// The image against the host runner on the same scenario (the same
+/// chain in f32 on the host's clock): iae_x1 within 10 %, x1(20) and
+/// max |e6| after 6 s within 10 %.
+#[test]
+fn agrees_with_the_host_runner() {
+    let host = run_scenario::<f32>(&scenario(), &mut NoRows)
+        .unwrap()
+        .metrics;
+    let fw = &full().metrics;
+    let close = |name: &str, a: f64, b: f64| {
+        assert!(
+            (a - b).abs() <= 0.1 * b.abs(),
+            "{name}: image {a}, host {b}"
+        );
+    };
+    close("iae_x1", fw.iae_x1, host.iae_x1);
+    close("x1_final", fw.x1_final, host.x1_final);
+    close(
+        "max_abs_e6_after_6s",
+        fw.max_abs_e6_after_6s.unwrap(),
+        host.max_abs_e6_after_6s.unwrap(),
+    );
+    println!(
+        "sitl-nrf: iae_x1 image {:.4} host {:.4}",
+        fw.iae_x1, host.iae_x1
+    );
+}
+
+/// The PC goes silent 0.5 s after the loop closed: LINK_TIMEOUT within
+/// the link timeout (+ one period), failsafe, the servo at neutral and
+/// the motor off in the frames.
+#[test]
+fn link_loss_fails_safe() {
+    let r = run(
+        &elf(),
+        &short(1.6),
+        &Script {
+            silent_from: Some(0.5),
+            ..Script::default()
+        },
+    )
+    .unwrap();
+    let after: Vec<_> = r.telemetry.iter().filter(|f| f.t >= 1.05).collect();
+    assert!(!after.is_empty());
+    for f in after {
+        assert!(f.frame.faults & faults::LINK_TIMEOUT != 0, "t = {}", f.t);
+        assert_eq!(f.frame.mode, Mode::Failsafe);
+        assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
+    }
+}
+
+/// The MPU6050 stops acknowledging for 0.2 s: IMU_BUS and failsafe with
+/// the outputs off while it lasts; the loop closes again afterwards.
+#[test]
+fn imu_nack_fails_safe_and_recovers() {
+    let r = run(
+        &elf(),
+        &short(1.5),
+        &Script {
+            nack: Some((0.5, 0.7)),
+            ..Script::default()
+        },
+    )
+    .unwrap();
+    let during: Vec<_> = r
+        .telemetry
+        .iter()
+        .filter(|f| f.t > 0.52 && f.t < 0.69)
+        .collect();
+    assert!(!during.is_empty());
+    for f in during {
+        assert!(f.frame.faults & faults::IMU_BUS != 0, "t = {}", f.t);
+        assert_eq!(f.frame.mode, Mode::Failsafe);
+        assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
+    }
+    let last = &r.telemetry.last().unwrap().frame;
+    assert_eq!(last.mode, Mode::Running, "faults 0x{:04X}", last.faults);
+}
