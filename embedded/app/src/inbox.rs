@@ -117,8 +117,10 @@ impl Inbox {
                         }
                     }
                     #[cfg(feature = "test-hang")]
+                    // A hang: the loop never returns (no `spin_loop`: its YIELD hint
+                    // is an instruction unicorn does not emulate).
                     Command::SetGain { index: 255, .. } => loop {
-                        core::hint::spin_loop();
+                        core::sync::atomic::compiler_fence(core::sync::atomic::Ordering::SeqCst);
                     },
                     #[cfg(feature = "test-hang")]
                     Command::SetGain { index: 254, .. } => panic!(),

@@ -500,6 +500,14 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
         };
         let pc = uc.reg_read(RegisterARM::PC).map_err(|x| format!("{x:?}"))?;
         if let Err(x) = uc.emu_start(pc | 1, 0, 0, 0) {
+            if debug {
+                eprintln!(
+                    "crash at {} cycles, {} resets, sp 0x{:08X}",
+                    uc.get_data().p.now,
+                    resets.len(),
+                    uc.reg_read(RegisterARM::SP).unwrap_or(0)
+                );
+            }
             return Err(format!("the image crashed at pc 0x{pc:08X}: {x:?}"));
         }
         // A burst started: the MPU6050's words now.

@@ -159,15 +159,11 @@ fn link_loss_fails_safe() {
 /// the outputs off while it lasts; the loop closes again afterwards.
 #[test]
 fn imu_nack_fails_safe_and_recovers() {
-    let r = run(
-        &elf(),
-        &short(1.5),
-        &Script {
-            nack: Some((0.5, 0.7)),
-            ..Script::default()
-        },
-    )
-    .unwrap();
+    let script = Script {
+        nack: Some((0.5, 0.7)),
+        ..Script::default()
+    };
+    let r = run(&elf(), &short(1.5), &script).unwrap();
     let during: Vec<_> = r
         .telemetry
         .iter()
@@ -181,4 +177,70 @@ fn imu_nack_fails_safe_and_recovers() {
     }
     let last = &r.telemetry.last().unwrap().frame;
     assert_eq!(last.mode, Mode::Running, "faults 0x{:04X}", last.faults);
+}
+
+/// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
+/// embedded/target/firmware-nano33ble-test-hang.elf; skipped without it):
+/// SetGain 255 hangs the loop 0.3 s after it closed; the watchdog resets
+/// the chip after its 64 ms, the image comes back with WATCHDOG_RESET
+/// reported and the outputs off, and the PC's session starts it again (it
+/// then waits for the robot, rocking with the outputs off, to be still
+/// for the gyro's calibration).
+#[test]
+fn a_hang_is_reset_by_the_watchdog_and_started_again() {
+    let hang = std::env::var_os("SPHEREBOT_NRF_HANG_ELF").map_or_else(
+        || {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("../target/firmware-nano33ble-test-hang.elf")
+        },
+        PathBuf::from,
+    );
+    if !hang.exists() {
+        println!(
+            "sitl-nrf: skipped: no test-hang image at {}",
+            hang.display()
+        );
+        return;
+    }
+    let script = Script {
+        hang_at: Some(0.3),
+        ..Script::default()
+    };
+    let r = run(&hang, &short(3.0), &script).unwrap();
+    assert!(r.identity.contains("test-hang"), "{}", r.identity);
+    assert_eq!(r.resets.len(), 1, "resets at {:?}", r.resets);
+    // The first frame of the fresh boot: its period count starts again.
+    let k = (1..r.telemetry.len())
+        .find(|&k| r.telemetry[k].frame.period < r.telemetry[k - 1].frame.period)
+        .expect("a frame after the reset");
+    let (before, first) = (&r.telemetry[k - 1], &r.telemetry[k]);
+    assert!(
+        before.t >= 0.3,
+        "the last frame before the hang at t = {}",
+        before.t
+    );
+    // The gap: the 64 ms timeout, at most a period of command latency and
+    // the boot to its first frame.
+    let gap = first.t - before.t;
+    assert!(gap > 0.064 && gap < 0.064 + 0.03, "gap {gap} s");
+    assert!(
+        first.frame.period <= 1,
+        "a fresh boot: period {}",
+        first.frame.period
+    );
+    assert!(first.frame.faults & faults::WATCHDOG_RESET != 0);
+    for f in &r.telemetry[k..] {
+        assert_eq!(
+            (f.frame.servo_half_us, f.frame.motor_duty),
+            (3000, 0),
+            "t = {}",
+            f.t
+        );
+    }
+    let last = &r.telemetry.last().unwrap().frame;
+    assert_eq!(last.mode, Mode::Failsafe, "faults 0x{:04X}", last.faults);
+    assert_eq!(
+        last.faults & !faults::WATCHDOG_RESET,
+        faults::ESTIMATE_NOT_READY
+    );
 }
