@@ -90,5 +90,5 @@ pub use nnsmc::Nnsmc;
 pub use params::{ParamError, Problem, RobotParams};
 pub use pid::Pid;
 pub use plant::{CoupledTerms, Plant, State, STATES};
-pub use real::Real;
+pub use real::{Lane, Real};
 pub use uesmc::Uesmc;

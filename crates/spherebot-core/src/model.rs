@@ -17,7 +17,7 @@
 //! is positive for every q, so the explicit form (7)/(13) is never singular.
 
 use crate::params::RobotParams;
-use crate::real::Real;
+use crate::real::{Lane, Real};
 
 /// The coefficients a, b, c, d of (5)/(11) for one pendulum length L.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,7 +53,7 @@ pub struct ExplicitTerms<F> {
     pub h2: F,
 }
 
-impl<F: Real> ExplicitTerms<F> {
+impl<F: Lane> ExplicitTerms<F> {
     /// (p̈, q̈) for torque τ and disturbance Ξ: the right-hand side of (6)/(12).
     #[inline]
     pub fn accelerations(&self, torque: F, disturbance: F) -> (F, F) {
@@ -106,7 +106,9 @@ impl<F: Real> MassProperties<F> {
             length: params.pendulum_length,
         }
     }
+}
 
+impl<F: Lane> MassProperties<F> {
     /// The subsystem coefficients for pendulum length L.
     #[inline]
     pub fn subsystem(&self, length: F) -> Subsystem<F> {
@@ -125,7 +127,9 @@ impl<F: Real> Subsystem<F> {
     pub fn new(params: &RobotParams<F>, length: F) -> Self {
         MassProperties::of(params).subsystem(length)
     }
+}
 
+impl<F: Lane> Subsystem<F> {
     /// The mass matrix M(q) = [[a, b cos q], [b cos q, c]] of (5)/(11).
     pub fn mass_matrix(&self, pendulum_angle: F) -> [[F; 2]; 2] {
         let bc = self.b * pendulum_angle.sincos().1;
@@ -138,7 +142,7 @@ impl<F: Real> Subsystem<F> {
     pub fn terms_sc(&self, sin_q: F, cos_q: F, pendulum_rate: F) -> ExplicitTerms<F> {
         let Self { a, b, c, d } = *self;
         let bcos = b * cos_q;
-        let inv_det = F::one() / (a * c - bcos * bcos);
+        let inv_det = F::of(1.0) / (a * c - bcos * bcos);
         let qd2 = pendulum_rate * pendulum_rate;
         let sin_over_det = sin_q * inv_det;
         ExplicitTerms {
@@ -176,18 +180,24 @@ impl<F: Real> Subsystem<F> {
     ///
     /// At constant shell rate, τ = Ξ and this q make both accelerations zero.
     /// For |Ξ/d| ≥ 1 no such angle exists: the ratio is clamped to ±1 and the
-    /// second value is `true` (the "asin guard" of ERRATA).
+    /// second value is `true` (the "asin guard" of ERRATA); NaN gives 0 and
+    /// `true`. Per lane on a [`Lane`] of several values (the asin only when
+    /// some lane is inside ±1).
     #[inline]
-    pub fn equilibrium_angle(&self, disturbance: F) -> (F, bool) {
+    pub fn equilibrium_angle(&self, disturbance: F) -> (F, F::Mask) {
         let ratio = disturbance / self.d;
-        if ratio.is_nan() {
-            (F::zero(), true)
-        } else if ratio >= F::one() {
-            (F::FRAC_PI_2(), true)
-        } else if ratio <= -F::one() {
-            (-F::FRAC_PI_2(), true)
-        } else {
-            (ratio.arcsin(), false)
-        }
+        let nan = ratio.nan_mask();
+        let high = ratio.ge_mask(F::of(1.0));
+        let low = ratio.le_mask(F::of(-1.0));
+        let clamped = nan | high | low;
+        let angle = F::choose(
+            clamped,
+            || {
+                let half_pi = F::of(core::f64::consts::FRAC_PI_2);
+                F::select(nan, F::of(0.0), F::select(high, half_pi, -half_pi))
+            },
+            || ratio.arcsin(),
+        );
+        (angle, clamped)
     }
 }

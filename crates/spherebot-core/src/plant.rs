@@ -10,7 +10,7 @@ use crate::channel::Channel;
 use crate::model::{ExplicitTerms, MassProperties, Subsystem};
 use crate::params::RobotParams;
 use crate::projection::{projected_lengths_sc, ProjectedLengths};
-use crate::real::Real;
+use crate::real::{Lane, Real};
 
 /// Number of plant states.
 pub const STATES: usize = 8;
@@ -40,7 +40,9 @@ impl<F: Real> CoupledTerms<F> {
     pub fn at(params: &RobotParams<F>, x: &State<F>) -> Self {
         Self::with(&MassProperties::of(params), x)
     }
+}
 
+impl<F: Lane> CoupledTerms<F> {
     /// [`CoupledTerms::at`] from precomputed parameter products. Costs two
     /// `sincos`, one `sqrt` and three divides.
     #[inline]
@@ -66,6 +68,15 @@ impl<F: Real> CoupledTerms<F> {
             Channel::Balance => (self.balance, self.balance_terms),
             Channel::Velocity => (self.velocity, self.velocity_terms),
         }
+    }
+
+    /// ẋ of (6) and (12) at the state `x` these terms were evaluated at:
+    /// `torque` = (τx, τy), `disturbance` = (Ξx, Ξy).
+    #[inline]
+    pub fn derivative(&self, x: &State<F>, torque: [F; 2], disturbance: [F; 2]) -> State<F> {
+        let (x2d, x4d) = self.balance_terms.accelerations(torque[0], disturbance[0]);
+        let (x6d, x8d) = self.velocity_terms.accelerations(torque[1], disturbance[1]);
+        [x[1], x2d, x[3], x4d, x[5], x6d, x[7], x8d]
     }
 }
 
@@ -108,9 +119,7 @@ impl<F: Real> Plant<F> {
         torque: [F; 2],
         disturbance: [F; 2],
     ) -> State<F> {
-        let (x2d, x4d) = t.balance_terms.accelerations(torque[0], disturbance[0]);
-        let (x6d, x8d) = t.velocity_terms.accelerations(torque[1], disturbance[1]);
-        [x[1], x2d, x[3], x4d, x[5], x6d, x[7], x8d]
+        t.derivative(x, torque, disturbance)
     }
 
     /// The sum of the two subsystems' mechanical energies at the current l1, l2.

@@ -10,7 +10,7 @@
 //! For |ζ|, |γ| < π/2 its positive solution in tan-free form (ERRATA) is
 //! N = √(1 − sin²ζ sin²γ), l1 = l cos ζ / N, l2 = l cos γ / N.
 
-use crate::real::Real;
+use crate::real::Lane;
 
 /// l1 (velocity subsystem Σ_Y) and l2 (balance subsystem Σ_X) of (14).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -23,7 +23,7 @@ pub struct ProjectedLengths<F> {
 
 /// l1, l2 of (14) from sin and cos of ζ (balance pendulum, x3) and γ (velocity pendulum, x7).
 #[inline]
-pub fn projected_lengths_sc<F: Real>(
+pub fn projected_lengths_sc<F: Lane>(
     length: F,
     sin_zeta: F,
     cos_zeta: F,
@@ -32,7 +32,7 @@ pub fn projected_lengths_sc<F: Real>(
 ) -> ProjectedLengths<F> {
     let s = sin_zeta * sin_gamma;
     // 1 − s² ≥ 1 − max(sin²) > 0 for angles inside (−π/2, π/2).
-    let l_over_n = length / (F::one() - s * s).square_root();
+    let l_over_n = length / (F::of(1.0) - s * s).square_root();
     ProjectedLengths {
         velocity: l_over_n * cos_zeta,
         balance: l_over_n * cos_gamma,
@@ -40,7 +40,7 @@ pub fn projected_lengths_sc<F: Real>(
 }
 
 /// l1, l2 of (14) for ζ = x3 and γ = x7.
-pub fn projected_lengths<F: Real>(length: F, zeta: F, gamma: F) -> ProjectedLengths<F> {
+pub fn projected_lengths<F: Lane>(length: F, zeta: F, gamma: F) -> ProjectedLengths<F> {
     let (sz, cz) = zeta.sincos();
     let (sg, cg) = gamma.sincos();
     projected_lengths_sc(length, sz, cz, sg, cg)

@@ -1,45 +1,99 @@
 //! The float abstraction: one source for `f32` and `f64`.
 
+use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 use num_traits::{Float, FloatConst};
+
+/// The arithmetic the plant model needs, for one value or for several in
+/// SIMD lanes: the operators, the transcendentals, and comparisons that give
+/// a *mask* (one truth value per lane) instead of one `bool`.
+///
+/// Code written against `Lane` runs unchanged on `f32`/`f64` (where the mask
+/// is a `bool` and [`Lane::select`]/[`Lane::choose`] are an `if`, so the
+/// scalar and AVR code keeps its branches) and, with the feature `lanes`, on
+/// `wide::f64x4`: four runs of the simulator stepped at once
+/// (docs/PERFORMANCE.md). A branch on a value becomes a `select` of both
+/// sides, or a [`Lane::choose`] that computes only the side(s) some lane takes.
+pub trait Lane:
+    Copy
+    + core::fmt::Debug
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// One truth value per lane (`bool` for a scalar).
+    type Mask: Copy
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
+    /// Converts an `f64` constant (a gain, a physical constant) to `Self`
+    /// (every lane the same).
+    fn of(value: f64) -> Self;
+    /// (sin x, cos x).
+    fn sincos(self) -> (Self, Self);
+    /// asin x, for |x| ≤ 1.
+    fn arcsin(self) -> Self;
+    /// eˣ.
+    fn exponential(self) -> Self;
+    /// √x.
+    fn square_root(self) -> Self;
+    /// |x|.
+    fn magnitude(self) -> Self;
+    /// `self < other`, per lane (false for NaN).
+    fn lt_mask(self, other: Self) -> Self::Mask;
+    /// `self ≤ other`, per lane (false for NaN).
+    fn le_mask(self, other: Self) -> Self::Mask;
+    /// `self > other`, per lane (false for NaN).
+    fn gt_mask(self, other: Self) -> Self::Mask;
+    /// `self ≥ other`, per lane (false for NaN).
+    fn ge_mask(self, other: Self) -> Self::Mask;
+    /// True in the lanes that hold NaN.
+    fn nan_mask(self) -> Self::Mask;
+    /// Per lane, `if_true` where `mask` holds, else `if_false`.
+    fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
+    /// True when `mask` holds in every lane.
+    fn all(mask: Self::Mask) -> bool;
+    /// True when `mask` holds in some lane.
+    fn any(mask: Self::Mask) -> bool;
+    /// [`Lane::select`] of two values computed only when some lane needs
+    /// them: for a scalar exactly `if mask { if_true() } else { if_false() }`
+    /// (a microcontroller pays only for the side it takes).
+    #[inline(always)]
+    fn choose(
+        mask: Self::Mask,
+        if_true: impl FnOnce() -> Self,
+        if_false: impl FnOnce() -> Self,
+    ) -> Self {
+        if Self::all(mask) {
+            if_true()
+        } else if !Self::any(mask) {
+            if_false()
+        } else {
+            Self::select(mask, if_true(), if_false())
+        }
+    }
+}
 
 /// A floating-point scalar the core can compute with (`f32` or `f64`).
 ///
 /// Everything in the core is generic over this trait so that the same source
-/// runs on a desktop in `f64` and on a microcontroller in `f32`.
+/// runs on a desktop in `f64` and on a microcontroller in `f32`; the parts
+/// that also run in SIMD lanes (the plant model) ask only for its
+/// supertrait [`Lane`], whose mask is a `bool` here.
 ///
-/// The core calls exactly six transcendental functions, all through this
-/// trait: [`sincos`](Real::sincos), [`arcsin`](Real::arcsin),
-/// [`exponential`](Real::exponential), [`square_root`](Real::square_root)
+/// The core calls exactly six transcendental functions, all through
+/// [`Lane`] and this trait: [`sincos`](Lane::sincos), [`arcsin`](Lane::arcsin),
+/// [`exponential`](Lane::exponential), [`square_root`](Lane::square_root)
 /// and [`arctan2`](Real::arctan2) (sin and cos count as two). By default they come from `num-traits`
 /// (`std` when some crate enables it, else its pure-Rust `libm` backend). With
 /// the feature `avr-libc`, `f32` calls avr-libc's hand-written `sin`, `cos`,
 /// `asin`, `exp`, `sqrt`, `atan2` (on AVR, C's `double` is 32-bit) through `extern "C"`;
 /// the controller code does not change.
-pub trait Real: Float + FloatConst + core::fmt::Debug + Default + 'static {
-    /// Converts an `f64` constant (a gain, a physical constant) to `Self`.
-    fn of(value: f64) -> Self;
+pub trait Real: Lane<Mask = bool> + Float + FloatConst + Default {
     /// Converts `self` to `f64` (for logging and comparisons).
     fn to_f64_lossy(self) -> f64;
-    /// (sin x, cos x).
-    #[inline(always)]
-    fn sincos(self) -> (Self, Self) {
-        Float::sin_cos(self)
-    }
-    /// asin x, for |x| ≤ 1.
-    #[inline(always)]
-    fn arcsin(self) -> Self {
-        Float::asin(self)
-    }
-    /// eˣ.
-    #[inline(always)]
-    fn exponential(self) -> Self {
-        Float::exp(self)
-    }
-    /// √x.
-    #[inline(always)]
-    fn square_root(self) -> Self {
-        Float::sqrt(self)
-    }
     /// atan2(self, x): the angle of (x, self) in (−π, π] (the state
     /// estimator's; the controllers do not call it).
     #[inline(always)]
@@ -62,42 +116,101 @@ pub trait Real: Float + FloatConst + core::fmt::Debug + Default + 'static {
     }
 }
 
-/// [`Real::finite`] and [`Real::within`] on the IEEE bit patterns.
-macro_rules! ieee_tests {
-    ($exponent:expr, $magnitude:expr) => {
+/// [`Lane`] for a scalar float, but for its transcendentals: the mask is a
+/// `bool`, `select` and `choose` an `if`.
+macro_rules! scalar_lane {
+    ($of:expr) => {
+        type Mask = bool;
         #[inline(always)]
-        fn finite(self) -> bool {
-            self.to_bits() & $exponent != $exponent
+        fn of(value: f64) -> Self {
+            $of(value)
         }
         #[inline(always)]
-        fn within(self, limit: Self) -> bool {
-            self.to_bits() & $magnitude <= limit.to_bits() & $magnitude
+        fn magnitude(self) -> Self {
+            Float::abs(self)
+        }
+        #[inline(always)]
+        fn lt_mask(self, other: Self) -> bool {
+            self < other
+        }
+        #[inline(always)]
+        fn le_mask(self, other: Self) -> bool {
+            self <= other
+        }
+        #[inline(always)]
+        fn gt_mask(self, other: Self) -> bool {
+            self > other
+        }
+        #[inline(always)]
+        fn ge_mask(self, other: Self) -> bool {
+            self >= other
+        }
+        #[inline(always)]
+        fn nan_mask(self) -> bool {
+            Float::is_nan(self)
+        }
+        #[inline(always)]
+        fn select(mask: bool, if_true: Self, if_false: Self) -> Self {
+            if mask {
+                if_true
+            } else {
+                if_false
+            }
+        }
+        #[inline(always)]
+        fn all(mask: bool) -> bool {
+            mask
+        }
+        #[inline(always)]
+        fn any(mask: bool) -> bool {
+            mask
+        }
+        #[inline(always)]
+        fn choose(
+            mask: bool,
+            if_true: impl FnOnce() -> Self,
+            if_false: impl FnOnce() -> Self,
+        ) -> Self {
+            if mask {
+                if_true()
+            } else {
+                if_false()
+            }
         }
     };
 }
 
-impl Real for f64 {
-    #[inline(always)]
-    fn of(value: f64) -> Self {
-        value
-    }
-    #[inline(always)]
-    fn to_f64_lossy(self) -> f64 {
-        self
-    }
-    ieee_tests!(0x7ff0_0000_0000_0000u64, 0x7fff_ffff_ffff_ffffu64);
+/// The transcendentals of `num-traits`.
+macro_rules! num_traits_transcendentals {
+    () => {
+        #[inline(always)]
+        fn sincos(self) -> (Self, Self) {
+            Float::sin_cos(self)
+        }
+        #[inline(always)]
+        fn arcsin(self) -> Self {
+            Float::asin(self)
+        }
+        #[inline(always)]
+        fn exponential(self) -> Self {
+            Float::exp(self)
+        }
+        #[inline(always)]
+        fn square_root(self) -> Self {
+            Float::sqrt(self)
+        }
+    };
 }
 
-impl Real for f32 {
-    #[inline(always)]
-    fn of(value: f64) -> Self {
-        value as f32
-    }
-    #[inline(always)]
-    fn to_f64_lossy(self) -> f64 {
-        self as f64
-    }
-    ieee_tests!(0x7f80_0000u32, 0x7fff_ffffu32);
+impl Lane for f64 {
+    scalar_lane!(|v: f64| v);
+    num_traits_transcendentals!();
+}
+
+impl Lane for f32 {
+    scalar_lane!(|v: f64| v as f32);
+    #[cfg(not(feature = "avr-libc"))]
+    num_traits_transcendentals!();
     #[cfg(feature = "avr-libc")]
     #[inline(always)]
     fn sincos(self) -> (Self, Self) {
@@ -122,10 +235,104 @@ impl Real for f32 {
         // SAFETY: as above; sqrt of x < 0 returns NaN.
         unsafe { avr_libc::sqrt(self) }
     }
+}
+
+/// Four `f64` runs in SIMD lanes (`wide`'s portable vectors: AVX where the
+/// build enables it, else two SSE2 halves). Its transcendentals are
+/// `wide`'s polynomials, which differ from the scalar ones in the last bits.
+#[cfg(feature = "lanes")]
+impl Lane for wide::f64x4 {
+    type Mask = wide::f64x4;
+    #[inline(always)]
+    fn of(value: f64) -> Self {
+        wide::f64x4::splat(value)
+    }
+    #[inline(always)]
+    fn sincos(self) -> (Self, Self) {
+        self.sin_cos()
+    }
+    #[inline(always)]
+    fn arcsin(self) -> Self {
+        self.asin()
+    }
+    #[inline(always)]
+    fn exponential(self) -> Self {
+        self.exp()
+    }
+    #[inline(always)]
+    fn square_root(self) -> Self {
+        self.sqrt()
+    }
+    #[inline(always)]
+    fn magnitude(self) -> Self {
+        self.abs()
+    }
+    #[inline(always)]
+    fn lt_mask(self, other: Self) -> Self {
+        self.simd_lt(other)
+    }
+    #[inline(always)]
+    fn le_mask(self, other: Self) -> Self {
+        self.simd_le(other)
+    }
+    #[inline(always)]
+    fn gt_mask(self, other: Self) -> Self {
+        self.simd_gt(other)
+    }
+    #[inline(always)]
+    fn ge_mask(self, other: Self) -> Self {
+        self.simd_ge(other)
+    }
+    #[inline(always)]
+    fn nan_mask(self) -> Self {
+        self.is_nan()
+    }
+    #[inline(always)]
+    fn select(mask: Self, if_true: Self, if_false: Self) -> Self {
+        mask.select(if_true, if_false)
+    }
+    #[inline(always)]
+    fn all(mask: Self) -> bool {
+        mask.all()
+    }
+    #[inline(always)]
+    fn any(mask: Self) -> bool {
+        mask.any()
+    }
+}
+
+/// [`Real::finite`] and [`Real::within`] on the IEEE bit patterns.
+macro_rules! ieee_tests {
+    ($exponent:expr, $magnitude:expr) => {
+        #[inline(always)]
+        fn finite(self) -> bool {
+            self.to_bits() & $exponent != $exponent
+        }
+        #[inline(always)]
+        fn within(self, limit: Self) -> bool {
+            self.to_bits() & $magnitude <= limit.to_bits() & $magnitude
+        }
+    };
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn to_f64_lossy(self) -> f64 {
+        self
+    }
+    ieee_tests!(0x7ff0_0000_0000_0000u64, 0x7fff_ffff_ffff_ffffu64);
+}
+
+impl Real for f32 {
+    #[inline(always)]
+    fn to_f64_lossy(self) -> f64 {
+        self as f64
+    }
+    ieee_tests!(0x7f80_0000u32, 0x7fff_ffffu32);
     #[cfg(feature = "avr-libc")]
     #[inline(always)]
     fn arctan2(self, x: Self) -> Self {
-        // SAFETY: as above; atan2 is defined for every pair.
+        // SAFETY: avr-libc's functions are pure; atan2 is defined for every pair.
         unsafe { avr_libc::atan2(self, x) }
     }
 }

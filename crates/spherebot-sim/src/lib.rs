@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 pub mod actuator;
+pub mod batch;
 pub mod comparison;
 pub mod control_rate;
 pub mod dc_motor;
