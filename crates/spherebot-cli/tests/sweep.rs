@@ -571,3 +571,90 @@ fn the_threads_do_not_change_the_runs() {
     assert_eq!(zero.status.code(), Some(1), "{zero:?}");
     assert!(stderr(&zero).contains("--threads"), "{}", stderr(&zero));
 }
+
+/// The numbers of a runs.csv, row by row (the text cells left out).
+fn csv_numbers(path: &std::path::Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').filter_map(|c| c.parse::<f64>().ok()).collect())
+        .collect()
+}
+
+/// `--engine batch` (the default) and `--engine scalar` give the same runs
+/// to rounding (docs/PERFORMANCE.md: the lanes' sin/cos differ in the last
+/// bits); a scenario the batch engine does not cover goes to the scalar
+/// engine with one line on stderr; a wrong engine is refused.
+#[test]
+fn the_engines_agree_and_the_batch_engine_names_what_it_does_not_cover() {
+    let dir = temp_dir("engines");
+    std::fs::write(dir.join("short.toml"), SHORT).unwrap();
+    for engine in ["batch", "scalar"] {
+        let out = spherebot_in(
+            &dir,
+            &[
+                "sweep",
+                "--scenario",
+                "short.toml",
+                "--runs",
+                "6",
+                "--engine",
+                engine,
+                "--out",
+                engine,
+            ],
+        );
+        assert!(out.status.success(), "{out:?}");
+        assert!(!stderr(&out).contains("does not cover"), "{}", stderr(&out));
+    }
+    let (batch, scalar) = (
+        csv_numbers(&dir.join("batch").join("runs.csv")),
+        csv_numbers(&dir.join("scalar").join("runs.csv")),
+    );
+    assert_eq!(batch.len(), 6);
+    for (b, s) in batch.iter().zip(&scalar) {
+        assert_eq!(b.len(), s.len());
+        for (x, y) in b.iter().zip(s) {
+            assert!(
+                (x - y).abs() <= 1e-7 * x.abs().max(y.abs()).max(1e-9),
+                "{x} vs {y}"
+            );
+        }
+    }
+    let three_d = format!("{SHORT}\n[plant]\nkind = \"3d\"\n");
+    std::fs::write(dir.join("3d.toml"), three_d).unwrap();
+    let out = spherebot_in(
+        &dir,
+        &[
+            "sweep",
+            "--scenario",
+            "3d.toml",
+            "--runs",
+            "2",
+            "--out",
+            "3d",
+            "--no-figures",
+        ],
+    );
+    assert!(out.status.success(), "{out:?}");
+    let notes = stderr(&out)
+        .matches("the batch engine does not cover the 3D plant")
+        .count();
+    assert_eq!(notes, 1, "{}", stderr(&out));
+    let bad = spherebot_in(
+        &dir,
+        &[
+            "sweep",
+            "--scenario",
+            "short.toml",
+            "--runs",
+            "1",
+            "--engine",
+            "simd",
+        ],
+    );
+    assert_eq!(bad.status.code(), Some(1), "{bad:?}");
+    assert!(stderr(&bad).contains("batch or scalar"), "{}", stderr(&bad));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

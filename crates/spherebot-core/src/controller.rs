@@ -42,7 +42,7 @@
 use crate::gains::{Gain, GainRejected, GainSet};
 use crate::params::{require_positive, ParamError, Problem, RobotParams};
 use crate::plant::State;
-use crate::real::{Lane, Real};
+use crate::real::Real;
 
 pub use crate::channel::Channel;
 

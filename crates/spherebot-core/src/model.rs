@@ -132,7 +132,7 @@ impl<F: Real> Subsystem<F> {
 impl<F: Lane> Subsystem<F> {
     /// The mass matrix M(q) = [[a, b cos q], [b cos q, c]] of (5)/(11).
     pub fn mass_matrix(&self, pendulum_angle: F) -> [[F; 2]; 2] {
-        let bc = self.b * pendulum_angle.sincos().1;
+        let bc = self.b * pendulum_angle.sin_cos_each().1;
         [[self.a, bc], [bc, self.c]]
     }
 
@@ -142,7 +142,7 @@ impl<F: Lane> Subsystem<F> {
     pub fn terms_sc(&self, sin_q: F, cos_q: F, pendulum_rate: F) -> ExplicitTerms<F> {
         let Self { a, b, c, d } = *self;
         let bcos = b * cos_q;
-        let inv_det = F::of(1.0) / (a * c - bcos * bcos);
+        let inv_det = F::splat(1.0) / (a * c - bcos * bcos);
         let qd2 = pendulum_rate * pendulum_rate;
         let sin_over_det = sin_q * inv_det;
         ExplicitTerms {
@@ -159,7 +159,7 @@ impl<F: Lane> Subsystem<F> {
     /// The explicit terms (7)/(13) at pendulum angle q and rate q̇.
     #[inline]
     pub fn terms(&self, pendulum_angle: F, pendulum_rate: F) -> ExplicitTerms<F> {
-        let (s, c) = pendulum_angle.sincos();
+        let (s, c) = pendulum_angle.sin_cos_each();
         self.terms_sc(s, c, pendulum_rate)
     }
 
@@ -168,8 +168,8 @@ impl<F: Lane> Subsystem<F> {
     ///
     /// With L frozen, its rate is the power (τ − Ξ)ṗ + τq̇ of the generalised force.
     pub fn energy(&self, shell_rate: F, pendulum_angle: F, pendulum_rate: F) -> F {
-        let half = F::of(0.5);
-        let cq = pendulum_angle.sincos().1;
+        let half = F::splat(0.5);
+        let cq = pendulum_angle.sin_cos_each().1;
         half * self.a * shell_rate * shell_rate
             + self.b * cq * shell_rate * pendulum_rate
             + half * self.c * pendulum_rate * pendulum_rate
@@ -187,16 +187,16 @@ impl<F: Lane> Subsystem<F> {
     pub fn equilibrium_angle(&self, disturbance: F) -> (F, F::Mask) {
         let ratio = disturbance / self.d;
         let nan = ratio.nan_mask();
-        let high = ratio.ge_mask(F::of(1.0));
-        let low = ratio.le_mask(F::of(-1.0));
+        let high = ratio.ge_mask(F::splat(1.0));
+        let low = ratio.le_mask(F::splat(-1.0));
         let clamped = nan | high | low;
         let angle = F::choose(
             clamped,
             || {
-                let half_pi = F::of(core::f64::consts::FRAC_PI_2);
-                F::select(nan, F::of(0.0), F::select(high, half_pi, -half_pi))
+                let half_pi = F::splat(core::f64::consts::FRAC_PI_2);
+                F::select(nan, F::splat(0.0), F::select(high, half_pi, -half_pi))
             },
-            || ratio.arcsin(),
+            || ratio.asin_each(),
         );
         (angle, clamped)
     }

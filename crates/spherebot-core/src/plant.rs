@@ -47,8 +47,8 @@ impl<F: Lane> CoupledTerms<F> {
     /// `sincos`, one `sqrt` and three divides.
     #[inline]
     pub fn with(mass: &MassProperties<F>, x: &State<F>) -> Self {
-        let (sz, cz) = x[2].sincos();
-        let (sg, cg) = x[6].sincos();
+        let (sz, cz) = x[2].sin_cos_each();
+        let (sg, cg) = x[6].sin_cos_each();
         let lengths = projected_lengths_sc(mass.length, sz, cz, sg, cg);
         let balance = mass.subsystem(lengths.balance);
         let velocity = mass.subsystem(lengths.velocity);

@@ -32,7 +32,7 @@ pub fn projected_lengths_sc<F: Lane>(
 ) -> ProjectedLengths<F> {
     let s = sin_zeta * sin_gamma;
     // 1 − s² ≥ 1 − max(sin²) > 0 for angles inside (−π/2, π/2).
-    let l_over_n = length / (F::of(1.0) - s * s).square_root();
+    let l_over_n = length / (F::splat(1.0) - s * s).sqrt_each();
     ProjectedLengths {
         velocity: l_over_n * cos_zeta,
         balance: l_over_n * cos_gamma,
@@ -41,7 +41,7 @@ pub fn projected_lengths_sc<F: Lane>(
 
 /// l1, l2 of (14) for ζ = x3 and γ = x7.
 pub fn projected_lengths<F: Lane>(length: F, zeta: F, gamma: F) -> ProjectedLengths<F> {
-    let (sz, cz) = zeta.sincos();
-    let (sg, cg) = gamma.sincos();
+    let (sz, cz) = zeta.sin_cos_each();
+    let (sg, cg) = gamma.sin_cos_each();
     projected_lengths_sc(length, sz, cz, sg, cg)
 }

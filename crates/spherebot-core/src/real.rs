@@ -7,6 +7,8 @@ use num_traits::{Float, FloatConst};
 /// SIMD lanes: the operators, the transcendentals, and comparisons that give
 /// a *mask* (one truth value per lane) instead of one `bool`.
 ///
+/// Its methods have names of their own (`splat`, `sin_cos_each`, …) so
+/// that they never clash with [`Real`]'s and `num-traits`' in scalar code.
 /// Code written against `Lane` runs unchanged on `f32`/`f64` (where the mask
 /// is a `bool` and [`Lane::select`]/[`Lane::choose`] are an `if`, so the
 /// scalar and AVR code keeps its branches) and, with the feature `lanes`, on
@@ -28,19 +30,18 @@ pub trait Lane:
         + BitAnd<Output = Self::Mask>
         + BitOr<Output = Self::Mask>
         + Not<Output = Self::Mask>;
-    /// Converts an `f64` constant (a gain, a physical constant) to `Self`
-    /// (every lane the same).
-    fn of(value: f64) -> Self;
-    /// (sin x, cos x).
-    fn sincos(self) -> (Self, Self);
-    /// asin x, for |x| ≤ 1.
-    fn arcsin(self) -> Self;
-    /// eˣ.
-    fn exponential(self) -> Self;
-    /// √x.
-    fn square_root(self) -> Self;
-    /// |x|.
-    fn magnitude(self) -> Self;
+    /// An `f64` constant (a gain, a physical constant) in every lane.
+    fn splat(value: f64) -> Self;
+    /// (sin x, cos x) per lane ([`Real::sincos`] for a scalar).
+    fn sin_cos_each(self) -> (Self, Self);
+    /// asin x per lane, for |x| ≤ 1 ([`Real::arcsin`] for a scalar).
+    fn asin_each(self) -> Self;
+    /// eˣ per lane ([`Real::exponential`] for a scalar).
+    fn exp_each(self) -> Self;
+    /// √x per lane ([`Real::square_root`] for a scalar).
+    fn sqrt_each(self) -> Self;
+    /// |x| per lane.
+    fn abs_each(self) -> Self;
     /// `self < other`, per lane (false for NaN).
     fn lt_mask(self, other: Self) -> Self::Mask;
     /// `self ≤ other`, per lane (false for NaN).
@@ -83,17 +84,39 @@ pub trait Lane:
 /// that also run in SIMD lanes (the plant model) ask only for its
 /// supertrait [`Lane`], whose mask is a `bool` here.
 ///
-/// The core calls exactly six transcendental functions, all through
-/// [`Lane`] and this trait: [`sincos`](Lane::sincos), [`arcsin`](Lane::arcsin),
-/// [`exponential`](Lane::exponential), [`square_root`](Lane::square_root)
+/// The core calls exactly six transcendental functions, all through this
+/// trait: [`sincos`](Real::sincos), [`arcsin`](Real::arcsin),
+/// [`exponential`](Real::exponential), [`square_root`](Real::square_root)
 /// and [`arctan2`](Real::arctan2) (sin and cos count as two). By default they come from `num-traits`
 /// (`std` when some crate enables it, else its pure-Rust `libm` backend). With
 /// the feature `avr-libc`, `f32` calls avr-libc's hand-written `sin`, `cos`,
 /// `asin`, `exp`, `sqrt`, `atan2` (on AVR, C's `double` is 32-bit) through `extern "C"`;
 /// the controller code does not change.
 pub trait Real: Lane<Mask = bool> + Float + FloatConst + Default {
+    /// Converts an `f64` constant (a gain, a physical constant) to `Self`.
+    fn of(value: f64) -> Self;
     /// Converts `self` to `f64` (for logging and comparisons).
     fn to_f64_lossy(self) -> f64;
+    /// (sin x, cos x).
+    #[inline(always)]
+    fn sincos(self) -> (Self, Self) {
+        Float::sin_cos(self)
+    }
+    /// asin x, for |x| ≤ 1.
+    #[inline(always)]
+    fn arcsin(self) -> Self {
+        Float::asin(self)
+    }
+    /// eˣ.
+    #[inline(always)]
+    fn exponential(self) -> Self {
+        Float::exp(self)
+    }
+    /// √x.
+    #[inline(always)]
+    fn square_root(self) -> Self {
+        Float::sqrt(self)
+    }
     /// atan2(self, x): the angle of (x, self) in (−π, π] (the state
     /// estimator's; the controllers do not call it).
     #[inline(always)]
@@ -116,101 +139,42 @@ pub trait Real: Lane<Mask = bool> + Float + FloatConst + Default {
     }
 }
 
-/// [`Lane`] for a scalar float, but for its transcendentals: the mask is a
-/// `bool`, `select` and `choose` an `if`.
-macro_rules! scalar_lane {
-    ($of:expr) => {
-        type Mask = bool;
+/// [`Real::finite`] and [`Real::within`] on the IEEE bit patterns.
+macro_rules! ieee_tests {
+    ($exponent:expr, $magnitude:expr) => {
         #[inline(always)]
-        fn of(value: f64) -> Self {
-            $of(value)
+        fn finite(self) -> bool {
+            self.to_bits() & $exponent != $exponent
         }
         #[inline(always)]
-        fn magnitude(self) -> Self {
-            Float::abs(self)
-        }
-        #[inline(always)]
-        fn lt_mask(self, other: Self) -> bool {
-            self < other
-        }
-        #[inline(always)]
-        fn le_mask(self, other: Self) -> bool {
-            self <= other
-        }
-        #[inline(always)]
-        fn gt_mask(self, other: Self) -> bool {
-            self > other
-        }
-        #[inline(always)]
-        fn ge_mask(self, other: Self) -> bool {
-            self >= other
-        }
-        #[inline(always)]
-        fn nan_mask(self) -> bool {
-            Float::is_nan(self)
-        }
-        #[inline(always)]
-        fn select(mask: bool, if_true: Self, if_false: Self) -> Self {
-            if mask {
-                if_true
-            } else {
-                if_false
-            }
-        }
-        #[inline(always)]
-        fn all(mask: bool) -> bool {
-            mask
-        }
-        #[inline(always)]
-        fn any(mask: bool) -> bool {
-            mask
-        }
-        #[inline(always)]
-        fn choose(
-            mask: bool,
-            if_true: impl FnOnce() -> Self,
-            if_false: impl FnOnce() -> Self,
-        ) -> Self {
-            if mask {
-                if_true()
-            } else {
-                if_false()
-            }
+        fn within(self, limit: Self) -> bool {
+            self.to_bits() & $magnitude <= limit.to_bits() & $magnitude
         }
     };
 }
 
-/// The transcendentals of `num-traits`.
-macro_rules! num_traits_transcendentals {
-    () => {
-        #[inline(always)]
-        fn sincos(self) -> (Self, Self) {
-            Float::sin_cos(self)
-        }
-        #[inline(always)]
-        fn arcsin(self) -> Self {
-            Float::asin(self)
-        }
-        #[inline(always)]
-        fn exponential(self) -> Self {
-            Float::exp(self)
-        }
-        #[inline(always)]
-        fn square_root(self) -> Self {
-            Float::sqrt(self)
-        }
-    };
+impl Real for f64 {
+    #[inline(always)]
+    fn of(value: f64) -> Self {
+        value
+    }
+    #[inline(always)]
+    fn to_f64_lossy(self) -> f64 {
+        self
+    }
+    ieee_tests!(0x7ff0_0000_0000_0000u64, 0x7fff_ffff_ffff_ffffu64);
 }
 
-impl Lane for f64 {
-    scalar_lane!(|v: f64| v);
-    num_traits_transcendentals!();
-}
-
-impl Lane for f32 {
-    scalar_lane!(|v: f64| v as f32);
-    #[cfg(not(feature = "avr-libc"))]
-    num_traits_transcendentals!();
+impl Real for f32 {
+    #[inline(always)]
+    fn of(value: f64) -> Self {
+        value as f32
+    }
+    #[inline(always)]
+    fn to_f64_lossy(self) -> f64 {
+        self as f64
+    }
+    ieee_tests!(0x7f80_0000u32, 0x7fff_ffffu32);
     #[cfg(feature = "avr-libc")]
     #[inline(always)]
     fn sincos(self) -> (Self, Self) {
@@ -235,7 +199,99 @@ impl Lane for f32 {
         // SAFETY: as above; sqrt of x < 0 returns NaN.
         unsafe { avr_libc::sqrt(self) }
     }
+    #[cfg(feature = "avr-libc")]
+    #[inline(always)]
+    fn arctan2(self, x: Self) -> Self {
+        // SAFETY: as above; atan2 is defined for every pair.
+        unsafe { avr_libc::atan2(self, x) }
+    }
 }
+
+/// [`Lane`] for a scalar float: the mask is a `bool`, `select` and
+/// `choose` an `if`, the transcendentals [`Real`]'s (avr-libc's with the
+/// feature `avr-libc`).
+macro_rules! scalar_lane {
+    ($t:ty) => {
+        impl Lane for $t {
+            type Mask = bool;
+            #[inline(always)]
+            fn splat(value: f64) -> Self {
+                Real::of(value)
+            }
+            #[inline(always)]
+            fn sin_cos_each(self) -> (Self, Self) {
+                Real::sincos(self)
+            }
+            #[inline(always)]
+            fn asin_each(self) -> Self {
+                Real::arcsin(self)
+            }
+            #[inline(always)]
+            fn exp_each(self) -> Self {
+                Real::exponential(self)
+            }
+            #[inline(always)]
+            fn sqrt_each(self) -> Self {
+                Real::square_root(self)
+            }
+            #[inline(always)]
+            fn abs_each(self) -> Self {
+                Float::abs(self)
+            }
+            #[inline(always)]
+            fn lt_mask(self, other: Self) -> bool {
+                self < other
+            }
+            #[inline(always)]
+            fn le_mask(self, other: Self) -> bool {
+                self <= other
+            }
+            #[inline(always)]
+            fn gt_mask(self, other: Self) -> bool {
+                self > other
+            }
+            #[inline(always)]
+            fn ge_mask(self, other: Self) -> bool {
+                self >= other
+            }
+            #[inline(always)]
+            fn nan_mask(self) -> bool {
+                Float::is_nan(self)
+            }
+            #[inline(always)]
+            fn select(mask: bool, if_true: Self, if_false: Self) -> Self {
+                if mask {
+                    if_true
+                } else {
+                    if_false
+                }
+            }
+            #[inline(always)]
+            fn all(mask: bool) -> bool {
+                mask
+            }
+            #[inline(always)]
+            fn any(mask: bool) -> bool {
+                mask
+            }
+            #[inline(always)]
+            fn choose(
+                mask: bool,
+                if_true: impl FnOnce() -> Self,
+                if_false: impl FnOnce() -> Self,
+            ) -> Self {
+                if mask {
+                    if_true()
+                } else {
+                    if_false()
+                }
+            }
+        }
+    };
+}
+
+scalar_lane!(f64);
+scalar_lane!(f32);
 
 /// Four `f64` runs in SIMD lanes (`wide`'s portable vectors: AVX where the
 /// build enables it, else two SSE2 halves). Its transcendentals are
@@ -244,27 +300,27 @@ impl Lane for f32 {
 impl Lane for wide::f64x4 {
     type Mask = wide::f64x4;
     #[inline(always)]
-    fn of(value: f64) -> Self {
+    fn splat(value: f64) -> Self {
         wide::f64x4::splat(value)
     }
     #[inline(always)]
-    fn sincos(self) -> (Self, Self) {
+    fn sin_cos_each(self) -> (Self, Self) {
         self.sin_cos()
     }
     #[inline(always)]
-    fn arcsin(self) -> Self {
+    fn asin_each(self) -> Self {
         self.asin()
     }
     #[inline(always)]
-    fn exponential(self) -> Self {
+    fn exp_each(self) -> Self {
         self.exp()
     }
     #[inline(always)]
-    fn square_root(self) -> Self {
+    fn sqrt_each(self) -> Self {
         self.sqrt()
     }
     #[inline(always)]
-    fn magnitude(self) -> Self {
+    fn abs_each(self) -> Self {
         self.abs()
     }
     #[inline(always)]
@@ -298,42 +354,6 @@ impl Lane for wide::f64x4 {
     #[inline(always)]
     fn any(mask: Self) -> bool {
         mask.any()
-    }
-}
-
-/// [`Real::finite`] and [`Real::within`] on the IEEE bit patterns.
-macro_rules! ieee_tests {
-    ($exponent:expr, $magnitude:expr) => {
-        #[inline(always)]
-        fn finite(self) -> bool {
-            self.to_bits() & $exponent != $exponent
-        }
-        #[inline(always)]
-        fn within(self, limit: Self) -> bool {
-            self.to_bits() & $magnitude <= limit.to_bits() & $magnitude
-        }
-    };
-}
-
-impl Real for f64 {
-    #[inline(always)]
-    fn to_f64_lossy(self) -> f64 {
-        self
-    }
-    ieee_tests!(0x7ff0_0000_0000_0000u64, 0x7fff_ffff_ffff_ffffu64);
-}
-
-impl Real for f32 {
-    #[inline(always)]
-    fn to_f64_lossy(self) -> f64 {
-        self as f64
-    }
-    ieee_tests!(0x7f80_0000u32, 0x7fff_ffffu32);
-    #[cfg(feature = "avr-libc")]
-    #[inline(always)]
-    fn arctan2(self, x: Self) -> Self {
-        // SAFETY: avr-libc's functions are pure; atan2 is defined for every pair.
-        unsafe { avr_libc::atan2(self, x) }
     }
 }
 

@@ -23,7 +23,7 @@
 //! rolling friction; such a scenario runs on the scalar engine.
 
 use crate::actuator::Actuator;
-use crate::disturbance::{ScheduleCursor, TotalCursor};
+use crate::disturbance::{Schedule, ScheduleCursor, TotalCursor};
 use crate::error::RunError;
 use crate::log::{bad_state, Divergence, Row, RunLog};
 use crate::metrics::Accumulator;
@@ -35,7 +35,7 @@ use crate::sensor::Sensor;
 use spherebot_core::controller::{Faults, Measurement, Setpoint};
 use spherebot_core::model::MassProperties;
 use spherebot_core::plant::CoupledTerms;
-use spherebot_core::{Lane, State};
+use spherebot_core::State;
 use wide::f64x4;
 
 /// Runs stepped together.
@@ -85,6 +85,15 @@ pub fn unsupported(s: &Scenario) -> Option<&'static str> {
     }
 }
 
+/// The values of two schedules that each have one breakpoint (a constant:
+/// [`crate::disturbance::Schedule::at`] gives its value at every t).
+fn constant(a: &Schedule, b: &Schedule) -> Option<[f64; 2]> {
+    match (a.points(), b.points()) {
+        ([(_, x)], [(_, y)]) => Some([*x, *y]),
+        _ => None,
+    }
+}
+
 /// One run in a lane: everything of [`crate::run`]'s loop but the plant state.
 struct LaneRun<'a> {
     /// Its place in the caller's list.
@@ -95,8 +104,13 @@ struct LaneRun<'a> {
     delay_steps: u64,
     controller: AnyController<f64>,
     xi: TotalCursor<'a>,
+    /// Ξ when it is the same at every t (constant schedules, no pulse): the
+    /// cursor is then not asked.
+    xi_constant: Option<[f64; 2]>,
     lean: ScheduleCursor<'a>,
     velocity: ScheduleCursor<'a>,
+    /// The setpoint when both its schedules are constant.
+    setpoint_constant: Option<[f64; 2]>,
     sensor: Sensor,
     actuator: Actuator,
     acc: Accumulator,
@@ -125,8 +139,11 @@ impl<'a> LaneRun<'a> {
             delay_steps: (s.controller.computation_delay / s.step).round() as u64,
             controller,
             xi: TotalCursor::new(&s.eccentric_torque, &s.rolling_friction, &s.pulses),
+            xi_constant: constant(&s.eccentric_torque, &s.rolling_friction)
+                .filter(|_| s.pulses.is_empty()),
             lean: s.reference_lean.cursor(),
             velocity: s.reference_velocity.cursor(),
+            setpoint_constant: constant(&s.reference_lean, &s.reference_velocity),
             sensor: Sensor::new(s.sensor.clone()),
             actuator: Actuator::new(s.actuator),
             acc: accumulator_for(s),
@@ -152,11 +169,23 @@ impl<'a> LaneRun<'a> {
         self.k as f64 * self.h
     }
 
+    /// Ξ at `t`, as [`crate::disturbance::total`].
+    #[inline]
+    fn xi_at(&self, t: f64) -> [f64; 2] {
+        match self.xi_constant {
+            Some(xi) => xi,
+            None => self.xi.at(t),
+        }
+    }
+
     /// The step's start: Ξ and the setpoint at t.
     fn begin(&mut self) {
         let t = self.t();
-        self.disturbance = self.xi.at(t);
-        self.setpoint = [self.lean.at(t), self.velocity.at(t)];
+        self.disturbance = self.xi_at(t);
+        self.setpoint = match self.setpoint_constant {
+            Some(sp) => sp,
+            None => [self.lean.at(t), self.velocity.at(t)],
+        };
     }
 
     /// The controller's sample (when due), the delay and the actuator at the
@@ -266,8 +295,8 @@ impl<'a> Lanes<'a> {
                 1e-4,
             ),
         };
-        for j in 0..8 {
-            self.x[j] = with_lane(self.x[j], i, x[j]);
+        for (v, value) in self.x.iter_mut().zip(x) {
+            *v = with_lane(*v, i, value);
         }
         self.mass = MassProperties {
             a: with_lane(self.mass.a, i, m.a),
@@ -355,8 +384,8 @@ pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
         for (i, run) in lanes.runs.iter().enumerate() {
             if let Some(run) = run {
                 let t = run.t();
-                let a = run.xi.at(t + 0.5 * run.h);
-                let b = run.xi.at(t + run.h);
+                let a = run.xi_at(t + 0.5 * run.h);
+                let b = run.xi_at(t + run.h);
                 (xi_half[0][i], xi_half[1][i]) = (a[0], a[1]);
                 (xi_end[0][i], xi_end[1][i]) = (b[0], b[1]);
             }
@@ -375,12 +404,12 @@ pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
         // Divergence, per lane by mask; the cause in words only where one is bad.
         let mut bad = (x[2].abs().simd_ge(half_pi)) | (x[6].abs().simd_ge(half_pi));
         for v in &x {
-            bad = bad | !v.is_finite();
+            bad |= !v.is_finite();
         }
         let bad = bad.to_bitmask();
         let states = (bad != 0).then(|| x.map(V::to_array));
-        for i in 0..LANES {
-            if ended[i] {
+        for (i, &end) in ended.iter().enumerate() {
+            if end {
                 // Its last row is in: the step just taken is dropped, the
                 // lane refilled (the next run starts at its own t = 0).
                 if let Some((slot, r)) = lanes.runs[i].take().map(LaneRun::finish) {
@@ -432,12 +461,12 @@ fn rk4_lanes(
 ) -> [V; 8] {
     let f = |y: &[V; 8], d: [V; 2]| CoupledTerms::with(mass, y).derivative(y, torque, d);
     let stage = |k: &[V; 8], s: V| -> [V; 8] { core::array::from_fn(|i| x[i] + s * k[i]) };
-    let half = V::of(0.5) * h;
+    let half = V::splat(0.5) * h;
     let k2 = f(&stage(&k1, half), xi[0]);
     let k3 = f(&stage(&k2, half), xi[0]);
     let k4 = f(&stage(&k3, h), xi[1]);
-    let two = V::of(2.0);
-    let sixth = h / V::of(6.0);
+    let two = V::splat(2.0);
+    let sixth = h / V::splat(6.0);
     core::array::from_fn(|i| x[i] + sixth * (k1[i] + two * k2[i] + two * k3[i] + k4[i]))
 }
 

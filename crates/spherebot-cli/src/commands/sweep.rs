@@ -3,13 +3,13 @@
 use crate::common::{controller_kind, gain_preset, load_sweep, report, Failure, Outcome};
 use crate::progress::{seconds, thread_pool, ProgressLog};
 use spherebot_core::Preset;
+use spherebot_sim::batch::Engine;
 use spherebot_sim::files::{
     commit_all, remove_stale_dir, replace_dir, stage_json, OutputDir, Staged,
 };
 use spherebot_sim::scenario::ControllerKind;
 use spherebot_sim::sweep::{
-    check_capacity, in_sweep_run, record_cells, simulate_metrics_only, sweep_runs, table_for, Plan,
-    RunsCsv, Shard,
+    check_capacity, in_sweep_run, record_cells, sweep_runs_on, table_for, Plan, RunsCsv, Shard,
 };
 use std::io::Write;
 use std::path::PathBuf;
@@ -57,6 +57,12 @@ pub struct Args {
     /// Threads the runs go on [default: one per core]. The results do not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,
+
+    /// The engine: batch (four runs at a time in SIMD lanes; a scenario it
+    /// does not cover runs on the scalar engine, said once on stderr) or
+    /// scalar (one run at a time). docs/PERFORMANCE.md compares them.
+    #[arg(long, value_name = "ENGINE", value_parser = Engine::parse, default_value = "batch")]
+    pub engine: Engine,
 
     /// Writes runs.csv and summary.json only, no figures/ (a figures/ of an earlier sweep there is removed).
     #[arg(long)]
@@ -149,7 +155,8 @@ pub fn run(args: &Args) -> Outcome {
     let mut csv = RunsCsv::new(runs_file.writer(), &keys).map_err(fail)?;
     let mut work = || {
         pool.install(|| {
-            sweep_runs(
+            sweep_runs_on(
+                args.engine,
                 &sweep,
                 Plan {
                     runs: args.runs,
@@ -158,7 +165,11 @@ pub fn run(args: &Args) -> Outcome {
                 },
                 &STOP,
                 &progress,
-                &simulate_metrics_only,
+                &|feature| {
+                    eprintln!(
+                        "sweep: the batch engine does not cover {feature}: those runs go on the scalar engine"
+                    )
+                },
                 &mut |record| {
                     let cells = record_cells(&record);
                     csv.push(&cells).map_err(fail)?;

@@ -5,9 +5,10 @@ use crate::common::{controller_kind, gain_preset, load_sweep, report, Failure, O
 use crate::progress::{seconds, thread_pool, ProgressLog};
 use spherebot_core::gains::GainSet;
 use spherebot_core::Preset;
+use spherebot_sim::batch::Engine;
 use spherebot_sim::files::{commit_all, stage_json, write_atomic, OutputDir, Staged};
 use spherebot_sim::scenario::ControllerKind;
-use spherebot_sim::sweep::{check_capacity, run_sweep, Sweep};
+use spherebot_sim::sweep::{check_capacity, run_sweep_on, Sweep};
 use spherebot_sim::tune::{
     known_metric, max_evaluations, outcome_of, read_log_csv, tune, write_log_csv, Ceiling,
     Objective, Score, TunedGain,
@@ -90,6 +91,12 @@ pub struct Args {
     /// Threads the runs go on [default: one per core]. The results do not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,
+
+    /// The engine: batch (four runs at a time in SIMD lanes; a scenario it
+    /// does not cover runs on the scalar engine, said once on stderr) or
+    /// scalar (one run at a time). docs/PERFORMANCE.md compares them.
+    #[arg(long, value_name = "ENGINE", value_parser = Engine::parse, default_value = "batch")]
+    pub engine: Engine,
 }
 
 /// The evaluation log kept during the search (rewritten after every
@@ -301,6 +308,15 @@ pub fn run(args: &Args) -> Outcome {
         indicatif::ProgressBar::hidden()
     };
     let evaluations_seen = std::cell::Cell::new(0usize);
+    // Said once for the whole search, not once per candidate.
+    let noted = AtomicBool::new(false);
+    let note = |feature: &str| {
+        if !noted.swap(true, Ordering::SeqCst) {
+            eprintln!(
+                "tune: the batch engine does not cover {feature}: those runs go on the scalar engine"
+            );
+        }
+    };
     let mut evaluate = |values: &[f64]| {
         let s = with_gains(values)?;
         if start_line.replace(false) {
@@ -319,7 +335,17 @@ pub fn run(args: &Args) -> Outcome {
                 runs_log.record(before + done);
             }
         };
-        let result = pool.install(|| run_sweep(&s, args.runs, args.seed, stop, &progress));
+        let result = pool.install(|| {
+            run_sweep_on(
+                args.engine,
+                &s,
+                args.runs,
+                args.seed,
+                stop,
+                &progress,
+                &note,
+            )
+        });
         if result.interrupted() {
             // A candidate on part of the runs would not compare with the others.
             return Ok(None);
@@ -408,12 +434,14 @@ pub fn run(args: &Args) -> Outcome {
         None
     } else {
         let validation = pool.install(|| {
-            run_sweep(
+            run_sweep_on(
+                args.engine,
                 &validation_sweep,
                 validation_runs,
                 validation_seed,
                 stop,
                 &|_| {},
+                &note,
             )
         });
         if validation.interrupted() {

@@ -66,7 +66,8 @@ pub use report::{
     check_capacity, csv_header, record_cells, RunsCsv, SweepSummary, SweepTable, STATISTICS_BUDGET,
 };
 pub use run::{
-    in_sweep_run, simulate_metrics_only, sweep_runs, Plan, RunFailure, RunRecord, Shard,
+    in_sweep_run, simulate_metrics_only, sweep_runs, sweep_runs_on, Plan, RunFailure, RunRecord,
+    Shard,
 };
 
 use crate::report::Provenance;
@@ -147,6 +148,41 @@ pub fn run_sweep(
     progress: &(dyn Fn(u64) + Sync),
 ) -> SweepResult {
     run_sweep_with(sweep, runs, seed, stop, progress, &simulate_metrics_only)
+}
+
+/// [`run_sweep`] on `engine` ([`sweep_runs_on`]; `note` hears of the first
+/// feature the batch engine does not cover).
+pub fn run_sweep_on(
+    engine: crate::batch::Engine,
+    sweep: &Sweep,
+    runs: u64,
+    seed: u64,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+    note: &(dyn Fn(&str) + Sync),
+) -> SweepResult {
+    let mut result = SweepResult {
+        runs: Vec::new(),
+        table: table_for(sweep, seed, runs),
+    };
+    let _ = sweep_runs_on(
+        engine,
+        sweep,
+        Plan {
+            runs,
+            seed,
+            shard: Shard::WHOLE,
+        },
+        stop,
+        progress,
+        note,
+        &mut |r| {
+            result.table.push(&r);
+            result.runs.push(r);
+            Ok(())
+        },
+    );
+    result
 }
 
 /// [`run_sweep`] with the simulation given (tests use one that panics).

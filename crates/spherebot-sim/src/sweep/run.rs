@@ -4,6 +4,7 @@
 //! the number of runs but what the caller keeps.
 
 use super::document::Sweep;
+use crate::batch::{run_batch, unsupported, Engine};
 use crate::error::{one_line, RunError};
 use crate::log::Divergence;
 use crate::metrics::Metrics;
@@ -226,6 +227,16 @@ pub fn sweep_runs(
 }
 
 fn run_one(sweep: &Sweep, seed: u64, index: u64, simulate: &Simulate) -> RunRecord {
+    let (record, scenario) = prepare(sweep, seed, index);
+    match scenario {
+        Some(s) => settle(record, guarded(|| simulate(&s))),
+        None => record,
+    }
+}
+
+/// Run `index`'s record with its sampled values, and its scenario (`None`
+/// when rejected, the record saying why).
+fn prepare(sweep: &Sweep, seed: u64, index: u64) -> (RunRecord, Option<Scenario>) {
     let mut record = RunRecord {
         index,
         seed: run_seed(seed, index),
@@ -233,16 +244,28 @@ fn run_one(sweep: &Sweep, seed: u64, index: u64, simulate: &Simulate) -> RunReco
         failure: None,
         metrics: None,
     };
-    let scenario = match sweep.scenario_checked(&record.values) {
-        Ok(s) => s,
+    match sweep.scenario_checked(&record.values) {
+        Ok(s) => (record, Some(s)),
         Err((key, message)) => {
             record.failure = Some(RunFailure::Rejected { key, message });
-            return record;
+            (record, None)
         }
-    };
+    }
+}
+
+/// `run()` with a panic caught (and [`in_sweep_run`] set meanwhile).
+fn guarded<T>(run: impl FnOnce() -> T) -> std::thread::Result<T> {
     IN_RUN.with(|f| f.set(true));
-    let outcome = catch_unwind(AssertUnwindSafe(|| simulate(&scenario)));
+    let outcome = catch_unwind(AssertUnwindSafe(run));
     IN_RUN.with(|f| f.set(false));
+    outcome
+}
+
+/// The record of a run that went as `outcome` says.
+fn settle(
+    mut record: RunRecord,
+    outcome: std::thread::Result<Result<RunResult, RunError>>,
+) -> RunRecord {
     match outcome {
         Ok(Ok(r)) => {
             record.failure = r.failure().map(|f| match f {
@@ -266,4 +289,90 @@ fn run_one(sweep: &Sweep, seed: u64, index: u64, simulate: &Simulate) -> RunReco
         }
     }
     record
+}
+
+/// Runs per task of the batch engine: its lanes refill from these.
+const BATCH_GROUP: usize = 32;
+
+/// [`sweep_runs`] on `engine`, with `f64` controllers and no rows, as
+/// [`simulate_metrics_only`]. On [`Engine::Batch`], the runs the batch
+/// engine covers go in SIMD lanes ([`crate::batch`]); the others run on the
+/// scalar engine, and `note` is called once with the first feature that
+/// sent a run there (`"the 3D plant"`). A batch that panics is run again
+/// one run at a time, so that the panicking run is the one recorded.
+pub fn sweep_runs_on(
+    engine: Engine,
+    sweep: &Sweep,
+    plan: Plan,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+    note: &(dyn Fn(&str) + Sync),
+    each: &mut dyn FnMut(RunRecord) -> Result<(), String>,
+) -> Result<(), String> {
+    if engine == Engine::Scalar {
+        return sweep_runs(sweep, plan, stop, progress, &simulate_metrics_only, each);
+    }
+    let done = AtomicU64::new(0);
+    let noted = AtomicBool::new(false);
+    let Plan { runs, seed, shard } = plan;
+    let mut indices = shard.indices(runs).peekable();
+    while indices.peek().is_some() {
+        if stop.load(Ordering::SeqCst) {
+            break;
+        }
+        let chunk: Vec<u64> = indices.by_ref().take(CHUNK as usize).collect();
+        let finished: Vec<Vec<RunRecord>> = chunk
+            .par_chunks(BATCH_GROUP)
+            .map(|group| {
+                if stop.load(Ordering::SeqCst) {
+                    return Vec::new();
+                }
+                let mut records = Vec::with_capacity(group.len());
+                let mut lanes = Vec::new();
+                for &index in group {
+                    let (record, scenario) = prepare(sweep, seed, index);
+                    let Some(s) = scenario else {
+                        records.push(Some(record));
+                        continue;
+                    };
+                    match unsupported(&s) {
+                        None => {
+                            lanes.push((records.len(), record, s));
+                            records.push(None);
+                        }
+                        Some(feature) => {
+                            if !noted.swap(true, Ordering::SeqCst) {
+                                note(feature);
+                            }
+                            records
+                                .push(Some(settle(record, guarded(|| simulate_metrics_only(&s)))));
+                        }
+                    }
+                }
+                let list: Vec<&Scenario> = lanes.iter().map(|(_, _, s)| s).collect();
+                match guarded(|| run_batch(&list)) {
+                    Ok(results) => {
+                        for ((at, record, _), r) in lanes.into_iter().zip(results) {
+                            records[at] = Some(settle(record, Ok(r)));
+                        }
+                    }
+                    Err(_) => {
+                        for (at, record, s) in lanes {
+                            records[at] =
+                                Some(settle(record, guarded(|| simulate_metrics_only(&s))));
+                        }
+                    }
+                }
+                let records: Vec<RunRecord> = records.into_iter().flatten().collect();
+                for _ in &records {
+                    progress(done.fetch_add(1, Ordering::SeqCst) + 1);
+                }
+                records
+            })
+            .collect();
+        for record in finished.into_iter().flatten() {
+            each(record)?;
+        }
+    }
+    Ok(())
 }

@@ -1,0 +1,87 @@
+//! The batch engine against the scalar one (criterion): a sweep of
+//! `scenarios/robustness.toml` with the robust preset (200 Hz loop, MPU6050
+//! sensor, ±20 % robots), 32 runs of 0.5 s (5 001 RK4 steps each), on rayon
+//! pools of 1 and 2 threads.
+//!
+//! `cargo bench -p spherebot-sim --bench batch`; the runs/s, the ns per
+//! run-step and the ratio batch / scalar are printed at the end.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use spherebot_sim::batch::Engine;
+use spherebot_sim::sweep::{run_sweep_on, Sweep, SweepResult};
+use std::hint::black_box;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+const RUNS: u64 = 32;
+const DURATION: f64 = 0.5;
+
+fn robustness() -> Sweep {
+    let text = include_str!("../../../scenarios/robustness.toml")
+        .replace("duration = 20.0", &format!("duration = {DURATION}"))
+        .replace("gains = \"corrected\"", "gains = \"robust\"");
+    Sweep::from_toml_str(&text).expect("the bench scenario is valid")
+}
+
+fn sweep_on(engine: Engine, pool: &rayon::ThreadPool, sweep: &Sweep) -> SweepResult {
+    let stop = AtomicBool::new(false);
+    pool.install(|| run_sweep_on(engine, sweep, RUNS, 1, &stop, &|_| {}, &|_| {}))
+}
+
+fn pools() -> Vec<(usize, rayon::ThreadPool)> {
+    [1, 2]
+        .into_iter()
+        .map(|n| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("a rayon pool");
+            (n, pool)
+        })
+        .collect()
+}
+
+fn engines(c: &mut Criterion) {
+    let sweep = robustness();
+    let pools = pools();
+    let mut g = c.benchmark_group("robustness_32_runs_0.5s");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(10));
+    for engine in [Engine::Scalar, Engine::Batch] {
+        for (n, pool) in &pools {
+            g.bench_function(format!("{engine:?}_threads_{n}").to_lowercase(), |b| {
+                b.iter(|| black_box(sweep_on(engine, pool, &sweep)))
+            });
+        }
+    }
+    g.finish();
+
+    // A summary of medians of a few timed sweeps, alternating the engines.
+    let steps = RUNS as f64 * ((DURATION / 1e-4).round() + 1.0);
+    for (n, pool) in &pools {
+        let mut times = [Vec::new(), Vec::new()];
+        for _ in 0..5 {
+            for (i, engine) in [Engine::Scalar, Engine::Batch].into_iter().enumerate() {
+                let start = Instant::now();
+                black_box(sweep_on(engine, pool, &sweep));
+                times[i].push(start.elapsed().as_secs_f64());
+            }
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (scalar, batch) = (median(&mut times[0]), median(&mut times[1]));
+        println!(
+            "{n} thread(s): scalar {:.0} runs/s ({:.0} ns/run-step), batch {:.0} runs/s ({:.0} ns/run-step), batch/scalar throughput {:.2}",
+            RUNS as f64 / scalar,
+            scalar / steps * 1e9,
+            RUNS as f64 / batch,
+            batch / steps * 1e9,
+            scalar / batch
+        );
+    }
+}
+
+criterion_group!(benches, engines);
+criterion_main!(benches);
