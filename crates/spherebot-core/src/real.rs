@@ -1,11 +1,88 @@
 //! The float abstraction: one source for `f32` and `f64`.
 
+use core::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 use num_traits::{Float, FloatConst};
+
+/// The arithmetic the plant model needs, for one value or for several in
+/// SIMD lanes: the operators, the transcendentals, and comparisons that give
+/// a *mask* (one truth value per lane) instead of one `bool`.
+///
+/// Its methods have names of their own (`splat`, `sin_cos_each`, …) so
+/// that they never clash with [`Real`]'s and `num-traits`' in scalar code.
+/// Code written against `Lane` runs unchanged on `f32`/`f64` (where the mask
+/// is a `bool` and [`Lane::select`]/[`Lane::choose`] are an `if`, so the
+/// scalar and AVR code keeps its branches) and, with the feature `lanes`, on
+/// `wide::f64x4`: four runs of the simulator stepped at once
+/// (docs/PERFORMANCE.md). A branch on a value becomes a `select` of both
+/// sides, or a [`Lane::choose`] that computes only the side(s) some lane takes.
+pub trait Lane:
+    Copy
+    + core::fmt::Debug
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// One truth value per lane (`bool` for a scalar).
+    type Mask: Copy
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
+    /// An `f64` constant (a gain, a physical constant) in every lane.
+    fn splat(value: f64) -> Self;
+    /// (sin x, cos x) per lane ([`Real::sincos`] for a scalar).
+    fn sin_cos_each(self) -> (Self, Self);
+    /// asin x per lane, for |x| ≤ 1 ([`Real::arcsin`] for a scalar).
+    fn asin_each(self) -> Self;
+    /// eˣ per lane ([`Real::exponential`] for a scalar).
+    fn exp_each(self) -> Self;
+    /// √x per lane ([`Real::square_root`] for a scalar).
+    fn sqrt_each(self) -> Self;
+    /// |x| per lane.
+    fn abs_each(self) -> Self;
+    /// `self < other`, per lane (false for NaN).
+    fn lt_mask(self, other: Self) -> Self::Mask;
+    /// `self ≤ other`, per lane (false for NaN).
+    fn le_mask(self, other: Self) -> Self::Mask;
+    /// `self > other`, per lane (false for NaN).
+    fn gt_mask(self, other: Self) -> Self::Mask;
+    /// `self ≥ other`, per lane (false for NaN).
+    fn ge_mask(self, other: Self) -> Self::Mask;
+    /// True in the lanes that hold NaN.
+    fn nan_mask(self) -> Self::Mask;
+    /// Per lane, `if_true` where `mask` holds, else `if_false`.
+    fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
+    /// True when `mask` holds in every lane.
+    fn all(mask: Self::Mask) -> bool;
+    /// True when `mask` holds in some lane.
+    fn any(mask: Self::Mask) -> bool;
+    /// [`Lane::select`] of two values computed only when some lane needs
+    /// them: for a scalar exactly `if mask { if_true() } else { if_false() }`
+    /// (a microcontroller pays only for the side it takes).
+    #[inline(always)]
+    fn choose(
+        mask: Self::Mask,
+        if_true: impl FnOnce() -> Self,
+        if_false: impl FnOnce() -> Self,
+    ) -> Self {
+        if Self::all(mask) {
+            if_true()
+        } else if !Self::any(mask) {
+            if_false()
+        } else {
+            Self::select(mask, if_true(), if_false())
+        }
+    }
+}
 
 /// A floating-point scalar the core can compute with (`f32` or `f64`).
 ///
 /// Everything in the core is generic over this trait so that the same source
-/// runs on a desktop in `f64` and on a microcontroller in `f32`.
+/// runs on a desktop in `f64` and on a microcontroller in `f32`; the parts
+/// that also run in SIMD lanes (the plant model) ask only for its
+/// supertrait [`Lane`], whose mask is a `bool` here.
 ///
 /// The core calls exactly six transcendental functions, all through this
 /// trait: [`sincos`](Real::sincos), [`arcsin`](Real::arcsin),
@@ -15,7 +92,7 @@ use num_traits::{Float, FloatConst};
 /// the feature `avr-libc`, `f32` calls avr-libc's hand-written `sin`, `cos`,
 /// `asin`, `exp`, `sqrt`, `atan2` (on AVR, C's `double` is 32-bit) through `extern "C"`;
 /// the controller code does not change.
-pub trait Real: Float + FloatConst + core::fmt::Debug + Default + 'static {
+pub trait Real: Lane<Mask = bool> + Float + FloatConst + Default {
     /// Converts an `f64` constant (a gain, a physical constant) to `Self`.
     fn of(value: f64) -> Self;
     /// Converts `self` to `f64` (for logging and comparisons).
@@ -127,6 +204,156 @@ impl Real for f32 {
     fn arctan2(self, x: Self) -> Self {
         // SAFETY: as above; atan2 is defined for every pair.
         unsafe { avr_libc::atan2(self, x) }
+    }
+}
+
+/// [`Lane`] for a scalar float: the mask is a `bool`, `select` and
+/// `choose` an `if`, the transcendentals [`Real`]'s (avr-libc's with the
+/// feature `avr-libc`).
+macro_rules! scalar_lane {
+    ($t:ty) => {
+        impl Lane for $t {
+            type Mask = bool;
+            #[inline(always)]
+            fn splat(value: f64) -> Self {
+                Real::of(value)
+            }
+            #[inline(always)]
+            fn sin_cos_each(self) -> (Self, Self) {
+                Real::sincos(self)
+            }
+            #[inline(always)]
+            fn asin_each(self) -> Self {
+                Real::arcsin(self)
+            }
+            #[inline(always)]
+            fn exp_each(self) -> Self {
+                Real::exponential(self)
+            }
+            #[inline(always)]
+            fn sqrt_each(self) -> Self {
+                Real::square_root(self)
+            }
+            #[inline(always)]
+            fn abs_each(self) -> Self {
+                Float::abs(self)
+            }
+            #[inline(always)]
+            fn lt_mask(self, other: Self) -> bool {
+                self < other
+            }
+            #[inline(always)]
+            fn le_mask(self, other: Self) -> bool {
+                self <= other
+            }
+            #[inline(always)]
+            fn gt_mask(self, other: Self) -> bool {
+                self > other
+            }
+            #[inline(always)]
+            fn ge_mask(self, other: Self) -> bool {
+                self >= other
+            }
+            #[inline(always)]
+            fn nan_mask(self) -> bool {
+                Float::is_nan(self)
+            }
+            #[inline(always)]
+            fn select(mask: bool, if_true: Self, if_false: Self) -> Self {
+                if mask {
+                    if_true
+                } else {
+                    if_false
+                }
+            }
+            #[inline(always)]
+            fn all(mask: bool) -> bool {
+                mask
+            }
+            #[inline(always)]
+            fn any(mask: bool) -> bool {
+                mask
+            }
+            #[inline(always)]
+            fn choose(
+                mask: bool,
+                if_true: impl FnOnce() -> Self,
+                if_false: impl FnOnce() -> Self,
+            ) -> Self {
+                if mask {
+                    if_true()
+                } else {
+                    if_false()
+                }
+            }
+        }
+    };
+}
+
+scalar_lane!(f64);
+scalar_lane!(f32);
+
+/// Four `f64` runs in SIMD lanes (`wide`'s portable vectors: AVX where the
+/// build enables it, else two SSE2 halves). Its transcendentals are
+/// `wide`'s polynomials, which differ from the scalar ones in the last bits.
+#[cfg(feature = "lanes")]
+impl Lane for wide::f64x4 {
+    type Mask = wide::f64x4;
+    #[inline(always)]
+    fn splat(value: f64) -> Self {
+        wide::f64x4::splat(value)
+    }
+    #[inline(always)]
+    fn sin_cos_each(self) -> (Self, Self) {
+        self.sin_cos()
+    }
+    #[inline(always)]
+    fn asin_each(self) -> Self {
+        self.asin()
+    }
+    #[inline(always)]
+    fn exp_each(self) -> Self {
+        self.exp()
+    }
+    #[inline(always)]
+    fn sqrt_each(self) -> Self {
+        self.sqrt()
+    }
+    #[inline(always)]
+    fn abs_each(self) -> Self {
+        self.abs()
+    }
+    #[inline(always)]
+    fn lt_mask(self, other: Self) -> Self {
+        self.simd_lt(other)
+    }
+    #[inline(always)]
+    fn le_mask(self, other: Self) -> Self {
+        self.simd_le(other)
+    }
+    #[inline(always)]
+    fn gt_mask(self, other: Self) -> Self {
+        self.simd_gt(other)
+    }
+    #[inline(always)]
+    fn ge_mask(self, other: Self) -> Self {
+        self.simd_ge(other)
+    }
+    #[inline(always)]
+    fn nan_mask(self) -> Self {
+        self.is_nan()
+    }
+    #[inline(always)]
+    fn select(mask: Self, if_true: Self, if_false: Self) -> Self {
+        mask.select(if_true, if_false)
+    }
+    #[inline(always)]
+    fn all(mask: Self) -> bool {
+        mask.all()
+    }
+    #[inline(always)]
+    fn any(mask: Self) -> bool {
+        mask.any()
     }
 }
 
