@@ -212,6 +212,7 @@ fn frames_with_noise_and_losses_become_a_run() {
         label: "telemetry",
         rows: &rows,
         has_estimate: true,
+        diverged: None,
     }];
     let written = spherebot_plot::write_figures(&figures, "telemetry", &series).unwrap();
     assert_eq!(written.len(), 2 * spherebot_plot::STEMS.len());

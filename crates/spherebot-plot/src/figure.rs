@@ -18,6 +18,9 @@ pub struct Series<'a> {
     /// Whether `estimate` is the controller's own Ξ̂ (plotted in Fig. 9)
     /// rather than a copy of the true Ξ.
     pub has_estimate: bool,
+    /// When the run diverged, s (`RunLog::diverged`); every time-series
+    /// figure marks it with a vertical line.
+    pub diverged: Option<f64>,
 }
 
 /// The line style of a [`Line`].
@@ -91,6 +94,16 @@ impl Panel {
     }
 }
 
+/// A vertical line across both panels of a [`Figure`] at the time a run
+/// diverged, in the run's colour, with a label.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Marker {
+    /// s, inside the figure's time axis.
+    pub t: f64,
+    pub label: String,
+    pub color: RGBColor,
+}
+
 /// A time-series figure: two panels, one above the other, over one time axis.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Figure {
@@ -100,6 +113,8 @@ pub(crate) struct Figure {
     pub panels: [Panel; 2],
     /// The time axis, s.
     pub x_range: (f64, f64),
+    /// Where runs diverged (drawn in both panels).
+    pub markers: Vec<Marker>,
 }
 
 /// One run's path in the x–y plane.
@@ -242,6 +257,26 @@ pub(crate) fn constant(x_range: (f64, f64), value: f64) -> Vec<Segment> {
     }
 }
 
+/// One [`Marker`] per run of `runs` (coloured `colour`) that diverged at a
+/// time inside `x_range`: "<label> diverged at <t> s".
+pub(crate) fn divergences(
+    runs: &[Series],
+    colour: &[RGBColor],
+    x_range: (f64, f64),
+) -> Vec<Marker> {
+    runs.iter()
+        .zip(colour)
+        .filter_map(|(s, &color)| {
+            let t = s.diverged.filter(|t| usable(*t))?;
+            (x_range.0..=x_range.1).contains(&t).then(|| Marker {
+                t,
+                label: format!("{} diverged at {t:.3} s", s.label),
+                color,
+            })
+        })
+        .collect()
+}
+
 /// The smallest and largest usable t of any run; `None` without one.
 pub(crate) fn time_span(runs: &[Series]) -> Option<(f64, f64)> {
     span(runs.iter().flat_map(|s| s.rows.iter().map(|r| r.t)))
@@ -347,6 +382,7 @@ mod tests {
             label,
             rows: &r,
             has_estimate: false,
+            diverged: None,
         };
         let c = colours(&[s("UESMC"), s("PID"), s("UESMC"), s("LQI")]);
         assert_eq!(c[0], c[2]);
@@ -365,17 +401,41 @@ mod tests {
                 label: "a",
                 rows: &a,
                 has_estimate: false,
+                diverged: None,
             },
             Series {
                 label: "b",
                 rows: &b,
                 has_estimate: false,
+                diverged: Some(2.5),
             },
         ];
         assert_eq!(time_span(&runs), Some((0.0, 3.0)));
         assert_eq!(longest(&runs).len(), 5);
         assert_eq!(time_span(&[]), None);
         assert!(longest(&[]).is_empty());
+    }
+
+    #[test]
+    fn a_marker_per_run_that_diverged_inside_the_axis() {
+        let r = rows(3);
+        let s = |label, diverged| Series {
+            label,
+            rows: &r,
+            has_estimate: false,
+            diverged,
+        };
+        let runs = [
+            s("UESMC", Some(1.08)),
+            s("PID", None),
+            s("LQI", Some(7.0)),
+            s("NNSMC", Some(f64::NAN)),
+        ];
+        let markers = divergences(&runs, &colours(&runs), (0.0, 5.0));
+        assert_eq!(markers.len(), 1, "{markers:?}");
+        assert_eq!(markers[0].t, 1.08);
+        assert_eq!(markers[0].label, "UESMC diverged at 1.080 s");
+        assert_eq!(markers[0].color, PALETTE[0]);
     }
 
     #[test]

@@ -32,7 +32,7 @@
 //!
 //! let rows: Vec<Row> = (0..=100).map(|i| Row::zero(0.01 * i as f64)).collect();
 //! let dir = std::env::temp_dir().join(format!("spherebot-plot-doc-{}", std::process::id()));
-//! let runs = [Series { label: "UESMC", rows: &rows, has_estimate: true }];
+//! let runs = [Series { label: "UESMC", rows: &rows, has_estimate: true, diverged: None }];
 //! let written = write_figures(&dir, "paper gains", &runs)?;
 //! assert_eq!(written.len(), 2 * STEMS.len());
 //! assert!(written[0].ends_with("fig6_shell_tracking.png"));

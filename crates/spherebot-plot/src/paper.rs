@@ -4,8 +4,8 @@
 
 use crate::axes::{time_range, usable};
 use crate::figure::{
-    colours, constant, longest, segments, time_span, title, Dash, Figure, Line, Panel, Path,
-    Series, TopView, BLACK,
+    colours, constant, divergences, longest, segments, time_span, title, Dash, Figure, Line, Panel,
+    Path, Series, TopView, BLACK,
 };
 use crate::render;
 use spherebot_sim::run::{Pose, Row};
@@ -134,6 +134,7 @@ pub(crate) fn section4(subtitle: &str, runs: &[Series]) -> Vec<Figure> {
     let colour = colours(runs);
     let x_range = time_range(time_span(runs));
     let per_run = |f: &dyn Fn(&Row) -> f64| per_run(runs, &colour, f);
+    let markers = divergences(runs, &colour, x_range);
 
     // Fig. 6: the shell.
     let mut shell_position = per_run(&|r| r.x[0]);
@@ -156,6 +157,7 @@ pub(crate) fn section4(subtitle: &str, runs: &[Series]) -> Vec<Figure> {
             },
         ],
         x_range,
+        markers: markers.clone(),
     };
 
     // Figs. 7 and 8: the pendulum against the references.
@@ -205,6 +207,7 @@ pub(crate) fn section4(subtitle: &str, runs: &[Series]) -> Vec<Figure> {
                 },
             ],
             x_range,
+            markers: markers.clone(),
         }
     };
     let fig7 = pendulum(
@@ -261,6 +264,7 @@ pub(crate) fn section4(subtitle: &str, runs: &[Series]) -> Vec<Figure> {
             },
         ],
         x_range,
+        markers: markers.clone(),
     };
 
     let torques = Figure {
@@ -279,6 +283,7 @@ pub(crate) fn section4(subtitle: &str, runs: &[Series]) -> Vec<Figure> {
             },
         ],
         x_range,
+        markers,
     };
 
     vec![fig6, fig7, fig8, fig9, torques]
@@ -343,6 +348,7 @@ pub(crate) fn section5(subtitle: &str, obstacle: f64, runs: &[Series]) -> Vec<Fi
             },
         ],
         x_range: zoom_range,
+        markers: divergences(&zoomed, &colour, zoom_range),
     };
     // The zero line first, under the runs (UESMC's error sits on it).
     let mut e6 = vec![Line::new(
@@ -369,6 +375,7 @@ pub(crate) fn section5(subtitle: &str, obstacle: f64, runs: &[Series]) -> Vec<Fi
             },
         ],
         x_range: full_range,
+        markers: divergences(runs, &colour, full_range),
     };
     vec![fig10, fig11]
 }
@@ -410,6 +417,7 @@ pub(crate) fn path_figures(subtitle: &str, arrow_every: f64, runs: &[Series]) ->
             segments(&unwrapped, pose(|p| p.heading)),
         ));
     }
+    let x_range = time_range(time_span(&runs));
     let tilt = Figure {
         stem: PATH_STEMS[1],
         title: title("The paper's x1 against the shaft's tilt", subtitle),
@@ -425,7 +433,8 @@ pub(crate) fn path_figures(subtitle: &str, arrow_every: f64, runs: &[Series]) ->
                 lines: b,
             },
         ],
-        x_range: time_range(time_span(&runs)),
+        x_range,
+        markers: divergences(&runs, &colour, x_range),
     };
     let paths = runs
         .iter()
@@ -500,6 +509,7 @@ mod tests {
             label,
             rows,
             has_estimate,
+            diverged: None,
         }
     }
 

@@ -129,16 +129,19 @@ fn every_figure_is_written_and_drawn() {
             label: "UESMC",
             rows: &a,
             has_estimate: true,
+            diverged: None,
         },
         Series {
             label: "NNSMC",
             rows: &b,
             has_estimate: true,
+            diverged: None,
         },
         Series {
             label: "PID",
             rows: &c,
             has_estimate: false,
+            diverged: None,
         },
     ];
     let dir = temp_dir("all");
@@ -196,21 +199,25 @@ fn nan_diverged_and_empty_runs_do_not_panic() {
             label: "diverging",
             rows: &bad,
             has_estimate: true,
+            diverged: None,
         },
         Series {
             label: "empty",
             rows: &[],
             has_estimate: true,
+            diverged: None,
         },
         Series {
             label: "flat",
             rows: &flat,
             has_estimate: true,
+            diverged: None,
         },
         Series {
             label: "all NaN",
             rows: &all_nan,
             has_estimate: false,
+            diverged: None,
         },
     ];
     let dir = temp_dir("bad");
@@ -232,6 +239,7 @@ fn no_runs_at_all_still_gives_empty_axes() {
         label: "UESMC",
         rows: &[],
         has_estimate: true,
+        diverged: None,
     }];
     write_figures(&dir, "empty", &empty).unwrap();
     let svg = std::fs::read_to_string(dir.join("torques.svg")).unwrap();
@@ -252,6 +260,7 @@ fn io_failure_is_one_line_naming_the_file() {
         label: "UESMC",
         rows: &rows,
         has_estimate: true,
+        diverged: None,
     }];
     let e = write_figures(&blocker, "x", &runs).unwrap_err();
     assert!(e.contains("not-a-folder") && !e.contains('\n'), "{e}");
@@ -285,11 +294,13 @@ fn path_figures_are_written_and_drawn() {
             label: "UESMC",
             rows: &rows,
             has_estimate: false,
+            diverged: None,
         },
         Series {
             label: "PID",
             rows: &plain,
             has_estimate: false,
+            diverged: None,
         },
     ];
     let written = write_path_figures(&dir, "corrected gains", 0.5, &runs).unwrap();
@@ -395,4 +406,69 @@ fn a_sweep_without_finite_metrics_says_so() {
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every time-series figure (Figs. 6–11, the torques, the 3D tilt and
+/// heading panels) marks the time a run diverged, in both panels, with a
+/// label naming the run and the time; a run that did not diverge gets no
+/// mark.
+#[test]
+fn figures_mark_where_a_run_diverged() {
+    use spherebot_plot::{write_path_figures, write_section5_figures};
+    use spherebot_sim::run::Pose;
+    let mut fell = synthetic(1.0);
+    fell.truncate(901); // diverged at 9 s
+    for r in &mut fell {
+        r.pose = Some(Pose {
+            position: [0.08 * r.t, 0.0],
+            heading: 0.0,
+            tilt: 0.1,
+        });
+    }
+    let held = synthetic(0.0);
+    let runs = [
+        Series {
+            label: "UESMC",
+            rows: &fell,
+            has_estimate: true,
+            diverged: Some(9.0),
+        },
+        Series {
+            label: "PID",
+            rows: &held,
+            has_estimate: false,
+            diverged: None,
+        },
+    ];
+    let dir = temp_dir("diverged");
+    let mut written = write_figures(&dir, "paper gains", &runs).unwrap();
+    // The obstacle at 8 s: 9 s is inside Fig. 10's window (7 s to 12 s).
+    written.extend(write_section5_figures(&dir, "paper gains", 8.0, &runs).unwrap());
+    written.extend(write_path_figures(&dir, "paper gains", 0.5, &runs).unwrap());
+    let mut checked = 0;
+    for path in written
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "svg"))
+        .filter(|p| !p.ends_with("top_view.svg"))
+    {
+        let svg = std::fs::read_to_string(path).unwrap();
+        assert_eq!(
+            svg.matches("UESMC diverged at 9.000 s").count(),
+            2,
+            "{}: one mark per panel",
+            path.display()
+        );
+        assert!(!svg.contains("PID diverged"), "{}", path.display());
+        checked += 1;
+    }
+    assert_eq!(checked, STEMS.len() + 2 + 1);
+    // Outside Fig. 10's window (obstacle at 2 s: 1 s to 6 s) there is no mark.
+    let far = temp_dir("diverged-far");
+    write_section5_figures(&far, "", 2.0, &runs).unwrap();
+    let fig10 = std::fs::read_to_string(far.join("fig10_obstacle.svg")).unwrap();
+    assert!(!fig10.contains("diverged at"), "{fig10}");
+    let fig11 = std::fs::read_to_string(far.join("fig11_velocity_error.svg")).unwrap();
+    assert_eq!(fig11.matches("UESMC diverged at 9.000 s").count(), 2);
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_dir_all(&far).ok();
 }

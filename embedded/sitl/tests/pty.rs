@@ -179,6 +179,7 @@ fn telemetry_over_a_pseudo_terminal_decodes_every_frame() {
             label: "firmware",
             rows: &rows,
             has_estimate: true,
+            diverged: None,
         }],
     )
     .unwrap();

@@ -181,6 +181,7 @@ fn comparison(
                 label,
                 rows: &r.log.rows,
                 has_estimate: r.metrics.iae_xi_x_err.is_some(),
+                diverged: r.log.diverged.as_ref().map(|d| d.t),
             })
             .collect();
         let fig_dir = figures.temp_path().join(preset.name());

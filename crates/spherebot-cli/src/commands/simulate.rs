@@ -146,6 +146,7 @@ pub fn run(args: &Args) -> Outcome {
             label: &label,
             rows: &kept_rows,
             has_estimate: false,
+            diverged: result.log.diverged.as_ref().map(|d| d.t),
         };
         let subtitle = if preset_used(kind) {
             format!("{} gains, 3D plant", scenario.controller.gains.name())

@@ -3,7 +3,7 @@
 
 use super::{err, legend_frame, legend_text, no_data_note, plot_top, Draw, Mesh, Page, SIZE};
 use crate::axes::{equal_scale, value_range, Axis};
-use crate::figure::{Dash, Figure, Line, Panel, TopView};
+use crate::figure::{Dash, Figure, Line, Marker, Panel, TopView};
 use crate::font::text;
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
@@ -30,7 +30,7 @@ impl Draw for Figure {
 
     fn draw_body<DB: DrawingBackend>(&self, body: &DrawingArea<DB, Shift>) -> Result<(), String> {
         for (area, panel) in body.split_evenly((2, 1)).iter().zip(&self.panels) {
-            draw_panel(area, panel, self.x_range)?;
+            draw_panel(area, panel, self.x_range, &self.markers)?;
         }
         Ok(())
     }
@@ -40,6 +40,7 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
     x_range: (f64, f64),
+    markers: &[Marker],
 ) -> Result<(), String> {
     let (width, _) = area.dim_in_pixel();
     let (plot_area, legend_area) = area.split_horizontally(width.saturating_sub(LEGEND_WIDTH));
@@ -85,6 +86,7 @@ fn draw_panel<DB: DrawingBackend>(
             .map_err(err)?;
         }
     }
+    draw_markers(&mut chart, markers, x_range, y_range)?;
     if panel.lines.iter().all(|l| l.segments.is_empty()) {
         no_data_note(&chart)?;
     }
@@ -92,6 +94,41 @@ fn draw_panel<DB: DrawingBackend>(
     // The legend, to the right of the plot, its top level with the plot's.
     let top = plot_top(&chart, &legend_area);
     draw_legend(&legend_area, &panel.lines, top)
+}
+
+/// A dashed vertical line at each marker's time over the whole value axis,
+/// its label beside it near the top (on the left of the line in the right
+/// quarter of the axis, so that it stays inside the plot); labels of
+/// several markers one below the other.
+fn draw_markers<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<Axis, Axis>>,
+    markers: &[Marker],
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+) -> Result<(), String> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    for (i, m) in markers.iter().enumerate() {
+        let style = m.color.stroke_width(2);
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(m.t, y_range.0), (m.t, y_range.1)],
+                4,
+                4,
+                style,
+            ))
+            .map_err(err)?;
+        let right = m.t > x_range.0 + 0.75 * (x_range.1 - x_range.0);
+        let (h, dx) = if right {
+            (HPos::Right, -6)
+        } else {
+            (HPos::Left, 6)
+        };
+        let font = text(15.0).color(&m.color).pos(Pos::new(h, VPos::Top));
+        let dy = 6 + 20 * i as i32;
+        let label = EmptyElement::at((m.t, y_range.1)) + Text::new(m.label.clone(), (dx, dy), font);
+        chart.plotting_area().draw(&label).map_err(err)?;
+    }
+    Ok(())
 }
 
 /// One entry per line (a sample of its stroke and its label), in the
