@@ -192,9 +192,11 @@ pub fn print(line: &str) {
 /// complete files stay) and quits with exit code 130, instead of leaving
 /// them until the next run in that folder. For the commands without a
 /// Ctrl-C of their own (`sweep` and `telemetry` write what finished).
+/// SIGTERM (what `kill` and Slurm send) and SIGHUP (a closed terminal) do
+/// the same: ctrlc's `termination` feature sends the three to one handler.
 pub fn abandon_on_ctrl_c() {
     let handler = ctrlc::set_handler(|| {
-        report("Ctrl-C: quitting; the files being written are removed, the previous ones kept");
+        report("interrupted (Ctrl-C, SIGTERM or SIGHUP): quitting; the files being written are removed, the previous ones kept");
         spherebot_sim::files::abandon();
         std::process::exit(130);
     });
@@ -208,7 +210,9 @@ pub fn abandon_on_ctrl_c() {
 /// Ctrl-C for a command that writes what finished (`sweep`, `tune`): the
 /// first press sets `stop` and says `on_stop` (the command ends its work and
 /// writes the `finished` items); the second removes the files being written (the
-/// previous complete ones stay) and quits with exit code 130.
+/// previous complete ones stay) and quits with exit code 130. SIGTERM and
+/// SIGHUP count as presses too (ctrlc's `termination` feature): a Slurm job
+/// at its time limit writes what finished.
 pub fn stop_on_ctrl_c(
     command: &'static str,
     on_stop: &'static str,

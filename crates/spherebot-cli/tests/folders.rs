@@ -178,3 +178,39 @@ fn ctrl_c_removes_the_partial_files() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Ctrl-C was handled but SIGTERM (what `kill` and Slurm send) and SIGHUP
+/// (a closed terminal) still killed `simulate` at once, leaving the large
+/// hidden `.trajectory.csv.partial-<pid>`: both take the Ctrl-C path now
+/// (exit 130, no temporary file, the previous complete files kept).
+#[cfg(unix)]
+#[test]
+fn sigterm_and_sighup_leave_no_partial_files() {
+    for signal in ["-TERM", "-HUP"] {
+        let dir = temp_dir("sigterm-partial");
+        let out = dir.join("out");
+        std::fs::create_dir_all(&out).unwrap();
+        std::fs::write(out.join("trajectory.csv"), "previous\n").unwrap();
+        let mut child = long_simulate(&dir, &out);
+        wait_until_writing(&mut child, &out);
+        let killed = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let output = child.wait_with_output().unwrap();
+        let err = stderr(&output);
+        assert_eq!(output.status.code(), Some(130), "{signal}: {err}");
+        assert_eq!(
+            partial_files(&out),
+            Vec::<std::path::PathBuf>::new(),
+            "{signal}"
+        );
+        assert!(err.contains("SIGTERM or SIGHUP"), "{signal}: {err}");
+        assert_eq!(
+            std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
+            "previous\n"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -307,6 +307,33 @@ fn ctrl_c_writes_what_finished() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// SIGTERM (what Slurm sends at a job's time limit, and `kill`) used to
+/// kill a sweep at once, leaving its hidden `.partial` files: it is taken
+/// as a Ctrl-C, so what finished is written, marked interrupted, exit 130,
+/// and no temporary file is left.
+#[cfg(unix)]
+#[test]
+fn sigterm_leaves_no_partial_files() {
+    let dir = temp_dir("sigterm");
+    let mut child = endless_sweep(&dir, "result");
+    let err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut lines = err.lines().map_while(Result::ok);
+    let mut seen = Vec::new();
+    wait_for(&mut lines, "sweep: 1000000 runs of short-sweep", &mut seen);
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    seen.extend(lines);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{seen:?}");
+    let summary = consistent(&dir.join("result"));
+    assert_eq!(summary["interrupted"], true);
+    assert!(partial_files(&dir).is_empty(), "{:?}", partial_files(&dir));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A second Ctrl-C quits at once: whatever it interrupts, every file in the
 /// folder is complete — the previous sweep's, or (if the first Ctrl-C's
 /// writing was already done) the new one's — and runs.csv agrees with
