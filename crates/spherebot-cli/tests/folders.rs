@@ -152,65 +152,55 @@ fn reproduce_plant_3d_has_its_own_default_folder() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Ctrl-C during `simulate` used to leave the large hidden
-/// `.trajectory.csv.partial-<pid>` until the next run there: it is removed
-/// on exit (code 130), and the previous complete files stay.
+/// Sends `signal` (`-INT`, `-TERM`, …) to a `simulate` writing into a
+/// folder that holds a previous complete trajectory: it exits 130, leaves
+/// no hidden temporary file and keeps the previous file; returns its stderr.
 #[cfg(unix)]
-#[test]
-fn ctrl_c_removes_the_partial_files() {
-    let dir = temp_dir("ctrl-c-partial");
+fn signal_during_simulate(signal: &str) -> String {
+    let dir = temp_dir("signal-partial");
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("trajectory.csv"), "previous\n").unwrap();
     let mut child = long_simulate(&dir, &out);
     wait_until_writing(&mut child, &out);
     let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
-    let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130));
-    assert_eq!(partial_files(&out), Vec::<std::path::PathBuf>::new());
+    let output = child.wait_with_output().unwrap();
+    let err = stderr(&output);
+    assert_eq!(output.status.code(), Some(130), "{signal}: {err}");
+    assert_eq!(
+        partial_files(&out),
+        Vec::<std::path::PathBuf>::new(),
+        "{signal}"
+    );
     assert_eq!(
         std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
         "previous\n"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+    err
+}
+
+/// Ctrl-C during `simulate` used to leave the large hidden
+/// `.trajectory.csv.partial-<pid>` until the next run there: it is removed
+/// on exit (code 130), and the previous complete files stay.
+#[cfg(unix)]
+#[test]
+fn ctrl_c_removes_the_partial_files() {
+    signal_during_simulate("-INT");
 }
 
 /// Ctrl-C was handled but SIGTERM (what `kill` and Slurm send) and SIGHUP
 /// (a closed terminal) still killed `simulate` at once, leaving the large
-/// hidden `.trajectory.csv.partial-<pid>`: both take the Ctrl-C path now
-/// (exit 130, no temporary file, the previous complete files kept).
+/// hidden `.trajectory.csv.partial-<pid>`: both take the Ctrl-C path now.
 #[cfg(unix)]
 #[test]
 fn sigterm_and_sighup_leave_no_partial_files() {
     for signal in ["-TERM", "-HUP"] {
-        let dir = temp_dir("sigterm-partial");
-        let out = dir.join("out");
-        std::fs::create_dir_all(&out).unwrap();
-        std::fs::write(out.join("trajectory.csv"), "previous\n").unwrap();
-        let mut child = long_simulate(&dir, &out);
-        wait_until_writing(&mut child, &out);
-        let killed = Command::new("kill")
-            .args([signal, &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(killed.success());
-        let output = child.wait_with_output().unwrap();
-        let err = stderr(&output);
-        assert_eq!(output.status.code(), Some(130), "{signal}: {err}");
-        assert_eq!(
-            partial_files(&out),
-            Vec::<std::path::PathBuf>::new(),
-            "{signal}"
-        );
+        let err = signal_during_simulate(signal);
         assert!(err.contains("SIGTERM or SIGHUP"), "{signal}: {err}");
-        assert_eq!(
-            std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
-            "previous\n"
-        );
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -255,8 +255,13 @@ fn wait_for(lines: &mut impl Iterator<Item = String>, prefix: &str, seen: &mut V
 }
 
 fn interrupt(child: &std::process::Child) {
+    send(child, "-INT");
+}
+
+/// Sends `signal` (`-INT`, `-TERM`) to `child`.
+fn send(child: &std::process::Child, signal: &str) {
     let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
@@ -320,11 +325,7 @@ fn sigterm_leaves_no_partial_files() {
     let mut lines = err.lines().map_while(Result::ok);
     let mut seen = Vec::new();
     wait_for(&mut lines, "sweep: 1000000 runs of short-sweep", &mut seen);
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
+    send(&child, "-TERM");
     seen.extend(lines);
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130), "{seen:?}");
