@@ -6,8 +6,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use spherebot_sim::files::{read_text_at_most, INPUT_LIMIT};
 use spherebot_sim::scenario::Scenario as Resolved;
-use spherebot_sim::sweep::document::set_path;
-use spherebot_sim::sweep::Sweep;
+use spherebot_lab::sweep::document::set_path;
+use spherebot_lab::sweep::Sweep;
 use std::path::{Path, PathBuf};
 
 /// A scenario: a TOML document (read from a file or given as text), the

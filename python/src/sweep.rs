@@ -9,7 +9,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use spherebot_sim::files::{commit_all, commit_set, stage_json, OutputDir, Staged};
-use spherebot_sim::sweep::{
+use spherebot_lab::sweep::{
     check_capacity, merge as merge_shards, record_cells, simulate_metrics_only, sweep_runs,
     table_for, Plan, RunsCsv, Shard, SweepTable,
 };

@@ -4,11 +4,11 @@
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use spherebot_core::Preset;
+use spherebot_lab::sweep::Sweep;
 use spherebot_sim::disturbance::Schedule;
 use spherebot_sim::files::{read_text_at_most, INPUT_LIMIT};
 use spherebot_sim::report::Provenance;
 use spherebot_sim::scenario::{ControllerKind, Scenario};
-use spherebot_sim::sweep::Sweep;
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};

@@ -5,7 +5,7 @@
 //! medians is printed at the end ("speed-up 2 threads / 1 thread").
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use spherebot_sim::sweep::{run_sweep, Sweep, SweepResult};
+use spherebot_lab::sweep::{run_sweep, Sweep, SweepResult};
 use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};

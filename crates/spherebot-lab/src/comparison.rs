@@ -3,19 +3,19 @@
 //! `summary.json` and `summary.md` ([`crate::summary`]) staged and put in
 //! place together.
 
-use crate::files::{stage_json, Staged};
 use crate::reproduce::{pair, pairs, run_pair, Run};
-use crate::scenario::Scenario;
-use crate::sink::CsvRows;
 use crate::summary::{summary_markdown, ComparisonSummary};
 use rayon::prelude::*;
+use spherebot_sim::files::{stage_json, Staged};
+use spherebot_sim::scenario::Scenario;
+use spherebot_sim::sink::CsvRows;
 use std::path::Path;
 
 /// A comparison whose files are written but not yet in place.
 pub struct Comparison {
     /// `summary.md` as written.
     pub markdown: String,
-    /// The runs (rows thinned to [`crate::sink::KeptRows::FIGURE_LIMIT`] for figures).
+    /// The runs (rows thinned to [`spherebot_sim::sink::KeptRows::FIGURE_LIMIT`] for figures).
     pub runs: Vec<Run>,
     /// The files, complete under their temporary names.
     pub files: Vec<Staged>,
@@ -23,8 +23,8 @@ pub struct Comparison {
 
 impl Comparison {
     /// Puts the files in place, together with `dirs` (e.g. the figures).
-    pub fn commit(self, dirs: Vec<crate::files::StagedDir>) -> Result<(), String> {
-        crate::files::commit_set(self.files, dirs)
+    pub fn commit(self, dirs: Vec<spherebot_sim::files::StagedDir>) -> Result<(), String> {
+        spherebot_sim::files::commit_set(self.files, dirs)
     }
 }
 
@@ -37,7 +37,7 @@ impl Comparison {
 pub fn compare(
     base: &Scenario,
     dir: &Path,
-    provenance: &crate::report::Provenance,
+    provenance: &spherebot_sim::report::Provenance,
     extra: &dyn Fn(&[Run]) -> String,
 ) -> Result<Comparison, String> {
     let done: Vec<(Run, Staged)> = pairs()
@@ -57,7 +57,7 @@ pub fn compare(
     let (runs, mut files): (Vec<Run>, Vec<Staged>) = done.into_iter().unzip();
     for r in &runs {
         let s = pair(base, r.preset, r.controller);
-        let report = crate::report::MetricsReport::new(provenance.for_run(&s), &r.metrics);
+        let report = spherebot_sim::report::MetricsReport::new(provenance.for_run(&s), &r.metrics);
         files.push(stage_json(
             &report,
             &dir.join(format!("{}.metrics.json", r.stem())),

@@ -2,11 +2,11 @@
 //! section 4 (docs/ROBUSTNESS.md) on a scenario, found by bisection over the control
 //! period (a whole multiple of the RK4 step).
 
-use crate::error::RunError;
-use crate::metrics::{DivergedField, Metrics};
-use crate::runner::run_scenario;
-use crate::scenario::Scenario;
-use crate::sink::NoRows;
+use spherebot_sim::error::RunError;
+use spherebot_sim::metrics::{DivergedField, Metrics};
+use spherebot_sim::runner::run_scenario;
+use spherebot_sim::scenario::Scenario;
+use spherebot_sim::sink::NoRows;
 
 /// What "still works" means: the section-4 bounds for the
 /// corrected preset on section 4.

@@ -3,14 +3,14 @@
 //! the metrics of each run (the pipeline that writes them is
 //! [`crate::comparison`]).
 
-use crate::error::RunError;
-use crate::metrics::Metrics;
-use crate::run::RunLog;
-use crate::runner::run_scenario;
-use crate::scenario::{ControllerKind, Scenario};
-use crate::sink::{KeptRows, NoRows, RowSink};
 use rayon::prelude::*;
 use spherebot_core::Preset;
+use spherebot_sim::error::RunError;
+use spherebot_sim::metrics::Metrics;
+use spherebot_sim::run::RunLog;
+use spherebot_sim::runner::run_scenario;
+use spherebot_sim::scenario::{ControllerKind, Scenario};
+use spherebot_sim::sink::{KeptRows, NoRows, RowSink};
 
 /// The controllers compared in section 4, in the paper's order.
 pub const CONTROLLERS: [ControllerKind; 3] = [

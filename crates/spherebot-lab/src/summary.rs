@@ -1,12 +1,12 @@
 //! The side-by-side summary of a comparison: `summary.json` and `summary.md`.
 
-use crate::metrics::Metrics;
-use crate::metrics::{DIVERGED, METRICS};
-use crate::report::{Ordered, Provenance};
 use crate::reproduce::{Run, CONTROLLERS};
 use serde::Serialize;
 use serde_json::Value;
 use spherebot_core::Preset;
+use spherebot_sim::metrics::Metrics;
+use spherebot_sim::metrics::{DIVERGED, METRICS};
+use spherebot_sim::report::{Ordered, Provenance};
 
 /// `summary.json` of a comparison: the metrics of every run, preset by
 /// preset, controller by controller, and (when written by a command) where

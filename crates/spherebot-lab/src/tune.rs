@@ -77,7 +77,7 @@ pub const BOUNDS_RATIO: &str = "bounds_ratio";
 
 /// The value of metric `name` of one run's metrics, as a magnitude (signed
 /// metrics such as `x1_final` enter by |value|); `bounds_ratio` is derived.
-pub fn metric_of(metrics: &crate::metrics::Metrics, name: &str) -> Option<f64> {
+pub fn metric_of(metrics: &spherebot_sim::metrics::Metrics, name: &str) -> Option<f64> {
     if name == BOUNDS_RATIO {
         let b = crate::control_rate::Bounds::default();
         let e6 = metrics.max_abs_e6_after_6s?;
@@ -90,13 +90,15 @@ pub fn metric_of(metrics: &crate::metrics::Metrics, name: &str) -> Option<f64> {
 /// True when `name` is a metric [`metric_of`] knows.
 pub fn known_metric(name: &str) -> bool {
     name == BOUNDS_RATIO
-        || name == crate::metrics::DIVERGED
-        || crate::metrics::METRICS.iter().any(|m| m.name == name)
+        || name == spherebot_sim::metrics::DIVERGED
+        || spherebot_sim::metrics::METRICS
+            .iter()
+            .any(|m| m.name == name)
 }
 
 /// The [`Outcome`] of a finished sweep for `objective`.
 pub fn outcome_of(result: &crate::sweep::SweepResult, objective: &Objective) -> Outcome {
-    let ok: Vec<&crate::metrics::Metrics> = result
+    let ok: Vec<&spherebot_sim::metrics::Metrics> = result
         .runs
         .iter()
         .filter(|r| r.success())

@@ -5,9 +5,10 @@
 //! and the gear motor, the robust preset), 6 runs of 10 s. The full
 //! figures (60 runs of 20 s) are docs/HARDWARE.md's.
 
+#[path = "../../spherebot-sim/tests/common/mod.rs"]
 mod common;
 
-use spherebot_sim::sweep::{run_sweep, Sweep};
+use spherebot_lab::sweep::{run_sweep, Sweep};
 use std::sync::atomic::AtomicBool;
 
 /// Every robot survives the start and the first friction ramp; the

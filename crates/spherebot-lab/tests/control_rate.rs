@@ -1,7 +1,7 @@
 //! The lowest-control-rate search on section 4 with the corrected gains.
 
 use spherebot_core::Preset;
-use spherebot_sim::control_rate::{lowest_control_rate, Bounds};
+use spherebot_lab::control_rate::{lowest_control_rate, Bounds};
 use spherebot_sim::scenario::{ControllerKind, Scenario};
 
 #[test]

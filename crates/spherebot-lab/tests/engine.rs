@@ -4,12 +4,12 @@
 //! sink.
 
 use spherebot_core::Preset;
+use spherebot_lab::sweep::{run_sweep, RunFailure, Sweep};
 use spherebot_sim::disturbance::{Channel, Pulse};
 use spherebot_sim::error::RunError;
 use spherebot_sim::runner::{run_scenario, Failure};
 use spherebot_sim::scenario::{ControllerKind, Scenario};
 use spherebot_sim::sink::{CsvRows, KeptRows, NoRows, RowSink};
-use spherebot_sim::sweep::{run_sweep, RunFailure, Sweep};
 use std::sync::atomic::AtomicBool;
 
 /// 3 s of UESMC (corrected) with a balance pulse at 1 s.

@@ -1,13 +1,14 @@
 //! Section 4 comparison: the paper's ordering where it holds with the
 //! corrected preset, and the summary's shape.
 
+#[path = "../../spherebot-sim/tests/common/mod.rs"]
 mod common;
 
 use spherebot_core::Preset;
+use spherebot_lab::reproduce::{reproduce, Run};
+use spherebot_lab::summary::{summary_json, summary_markdown};
 use spherebot_sim::metrics::METRIC_NAMES;
-use spherebot_sim::reproduce::{reproduce, Run};
 use spherebot_sim::scenario::{ControllerKind, Scenario};
-use spherebot_sim::summary::{summary_json, summary_markdown};
 
 fn find(runs: &[Run], c: ControllerKind, p: Preset) -> &Run {
     runs.iter()
@@ -82,7 +83,7 @@ fn the_comparison_pipeline_writes_its_files_on_commit() {
     s.duration = 0.05;
     let provenance = Provenance::new(&s, Some(b"duration = 0.05\n"), 1);
     let done =
-        spherebot_sim::comparison::compare(&s, &dir, &provenance, &|_| "\nextra\n".into()).unwrap();
+        spherebot_lab::comparison::compare(&s, &dir, &provenance, &|_| "\nextra\n".into()).unwrap();
     // Nothing is in place before the commit.
     assert!(!dir.join("summary.json").exists());
     // UESMC, NNSMC, PID × paper, corrected, robust, and LQI.

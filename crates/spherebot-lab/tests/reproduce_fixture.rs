@@ -7,10 +7,11 @@
 //! in its shortest round-trip form, so a one-ulp change fails it. The
 //! `robust` preset's group (and LQI in it) is not part of the recording.
 
+#[path = "../../spherebot-sim/tests/common/mod.rs"]
 mod common;
 
-use spherebot_sim::reproduce::reproduce;
-use spherebot_sim::summary::summary_json;
+use spherebot_lab::reproduce::reproduce;
+use spherebot_lab::summary::summary_json;
 use std::path::Path;
 
 fn check(scenario: &str, fixture: &str) {

@@ -2,7 +2,7 @@
 //! percentiles, the checks of the [sweep] table, and a short sweep with one
 //! diverging run.
 
-use spherebot_sim::sweep::{percentile, run_sweep, stats, Sweep, SweepResult};
+use spherebot_lab::sweep::{percentile, run_sweep, stats, Sweep, SweepResult};
 use std::sync::atomic::{AtomicBool, Ordering};
 use toml::Value;
 

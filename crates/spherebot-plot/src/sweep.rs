@@ -15,8 +15,8 @@
 use crate::axes::{padded_range, span, usable};
 use crate::figure::{Histogram, Scatter, SweepFigure};
 use crate::render;
+use spherebot_lab::sweep::SweepTable;
 use spherebot_sim::scenario::ControllerKind;
-use spherebot_sim::sweep::SweepTable;
 use std::path::{Path, PathBuf};
 
 pub use crate::render::SWEEP_SIZE;

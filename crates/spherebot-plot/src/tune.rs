@@ -7,7 +7,7 @@
 
 use crate::figure::Convergence;
 use crate::render;
-use spherebot_sim::tune::Evaluation;
+use spherebot_lab::tune::Evaluation;
 use std::path::{Path, PathBuf};
 
 pub use crate::render::CONVERGENCE_SIZE;
@@ -112,7 +112,7 @@ pub(crate) fn metric(ev: &[Evaluation]) -> Convergence {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use spherebot_sim::tune::Score;
+    use spherebot_lab::tune::Score;
 
     fn evaluation(index: usize, cost: f64, best_cost: f64) -> Evaluation {
         Evaluation {

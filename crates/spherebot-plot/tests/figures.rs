@@ -319,9 +319,9 @@ fn sweep_table(
     controller: spherebot_sim::scenario::ControllerKind,
     n: u32,
     metric: impl Fn(u32) -> Option<f64>,
-) -> spherebot_sim::sweep::SweepTable {
+) -> spherebot_lab::sweep::SweepTable {
+    use spherebot_lab::sweep::{csv_header, SweepTable};
     use spherebot_sim::metrics::METRICS;
-    use spherebot_sim::sweep::{csv_header, SweepTable};
     let mut scenario = spherebot_sim::scenario::Scenario::section4();
     scenario.controller.kind = controller;
     let provenance = spherebot_sim::report::Provenance::new(&scenario, None, 1);

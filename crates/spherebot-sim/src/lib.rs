@@ -6,8 +6,6 @@
 #![forbid(unsafe_code)]
 
 pub mod actuator;
-pub mod comparison;
-pub mod control_rate;
 pub mod dc_motor;
 pub mod disturbance;
 pub mod error;
@@ -24,7 +22,6 @@ pub mod output;
 pub mod plant3d;
 pub mod plant_spec;
 pub mod report;
-pub mod reproduce;
 pub mod rest;
 pub mod rng;
 pub mod run;
@@ -33,9 +30,5 @@ pub mod scenario;
 pub mod sensor;
 pub mod servo;
 pub mod sink;
-pub mod statistics;
-pub mod summary;
-pub mod sweep;
 pub mod telemetry;
 pub mod trajectory;
-pub mod tune;

@@ -5,7 +5,7 @@ mod common;
 
 use spherebot_sim::run::simulate;
 use spherebot_sim::runner::simulate_with_metrics;
-use spherebot_sim::scenario::Scenario;
+use spherebot_sim::scenario::{ControllerKind, Scenario};
 
 fn base(extra: &str) -> String {
     format!(
@@ -188,7 +188,12 @@ fn section5_scenario_runs_every_controller() {
     let base = common::shipped_scenario("paper-section-5.toml");
     assert_eq!(base.control_period, 5e-3);
     assert!(!base.sensor.is_perfect() && !base.pulses.is_empty());
-    for kind in spherebot_sim::reproduce::CONTROLLERS {
+    // The controllers section 5 compares (spherebot-lab's reproduce::CONTROLLERS).
+    for kind in [
+        ControllerKind::Uesmc,
+        ControllerKind::Nnsmc,
+        ControllerKind::Pid,
+    ] {
         let mut s = base.clone();
         s.controller.kind = kind;
         let (log, m) = simulate_with_metrics::<f64>(&s).unwrap();

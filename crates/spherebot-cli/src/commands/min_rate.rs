@@ -2,7 +2,7 @@
 
 use crate::common::{controller_kind, gain_preset, load_scenario, run_error, Failure, Outcome};
 use spherebot_core::Preset;
-use spherebot_sim::control_rate::{lowest_control_rate, Bounds};
+use spherebot_lab::control_rate::{lowest_control_rate, Bounds};
 use spherebot_sim::scenario::ControllerKind;
 use std::io::Write;
 use std::path::PathBuf;

@@ -6,15 +6,15 @@ use crate::common::{
 };
 use clap::builder::TypedValueParser;
 use spherebot_core::Preset;
+use spherebot_lab::comparison::compare;
+use spherebot_lab::reproduce::{Run, BEYOND_THE_PAPER, CONTROLLERS};
+use spherebot_lab::summary::obstacle_headline;
 use spherebot_plot::{write_figures, write_section5_figures, Series};
-use spherebot_sim::comparison::compare;
 use spherebot_sim::files::{OutputDir, StagedDir};
 use spherebot_sim::output::shortest;
 use spherebot_sim::plant_spec::PlantKind;
 use spherebot_sim::report::Provenance;
-use spherebot_sim::reproduce::{Run, BEYOND_THE_PAPER, CONTROLLERS};
 use spherebot_sim::scenario::Scenario;
-use spherebot_sim::summary::obstacle_headline;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -152,7 +152,7 @@ pub fn run(args: &Args) -> Outcome {
 }
 
 /// Runs `scenario` with every controller under every preset
-/// ([`spherebot_sim::comparison::compare`]) into `dir`, draws the figures
+/// ([`spherebot_lab::comparison::compare`]) into `dir`, draws the figures
 /// with `draw` into figures/<preset>/, and puts files and figures in place
 /// together. Returns the Markdown summary.
 fn comparison(

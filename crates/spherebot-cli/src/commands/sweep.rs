@@ -3,14 +3,14 @@
 use crate::common::{controller_kind, gain_preset, load_sweep, report, Failure, Outcome};
 use crate::progress::{seconds, thread_pool, ProgressLog};
 use spherebot_core::Preset;
+use spherebot_lab::sweep::{
+    check_capacity, in_sweep_run, record_cells, simulate_metrics_only, sweep_runs, table_for, Plan,
+    RunsCsv, Shard,
+};
 use spherebot_sim::files::{
     commit_all, remove_stale_dir, replace_dir, stage_json, OutputDir, Staged,
 };
 use spherebot_sim::scenario::ControllerKind;
-use spherebot_sim::sweep::{
-    check_capacity, in_sweep_run, record_cells, simulate_metrics_only, sweep_runs, table_for, Plan,
-    RunsCsv, Shard,
-};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -72,7 +72,7 @@ pub fn run(args: &Args) -> Outcome {
     use std::io::IsTerminal;
     use std::time::Instant;
 
-    if !spherebot_sim::tune::known_metric(&args.scatter) {
+    if !spherebot_lab::tune::known_metric(&args.scatter) {
         return Err(Failure::Error(format!(
             "--scatter {}: no metric has this name (see docs/METRICS.md)",
             args.scatter

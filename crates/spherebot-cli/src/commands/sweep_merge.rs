@@ -1,8 +1,8 @@
 //! `spherebot sweep-merge`: the shard folders of one sweep into its files.
 
 use crate::common::{print, Outcome};
+use spherebot_lab::sweep::merge;
 use spherebot_sim::files::{commit_all, remove_stale_dir, replace_dir, stage_json, OutputDir};
-use spherebot_sim::sweep::merge;
 use std::path::PathBuf;
 
 /// The options of the command.

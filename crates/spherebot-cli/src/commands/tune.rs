@@ -1,17 +1,17 @@
 //! `spherebot tune`: optimise chosen gains against a robustness objective
-//! over a sweep (spherebot_sim::tune), then validate the winner on a fresh seed.
+//! over a sweep (spherebot_lab::tune), then validate the winner on a fresh seed.
 
 use crate::common::{controller_kind, gain_preset, load_sweep, report, Failure, Outcome};
 use crate::progress::{seconds, thread_pool, ProgressLog};
 use spherebot_core::gains::GainSet;
 use spherebot_core::Preset;
-use spherebot_sim::files::{commit_all, stage_json, write_atomic, OutputDir, Staged};
-use spherebot_sim::scenario::ControllerKind;
-use spherebot_sim::sweep::{check_capacity, run_sweep, Sweep};
-use spherebot_sim::tune::{
+use spherebot_lab::sweep::{check_capacity, run_sweep, Sweep};
+use spherebot_lab::tune::{
     known_metric, max_evaluations, outcome_of, read_log_csv, tune, write_log_csv, Ceiling,
     Objective, Score, TunedGain,
 };
+use spherebot_sim::files::{commit_all, stage_json, write_atomic, OutputDir, Staged};
+use spherebot_sim::scenario::ControllerKind;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -170,7 +170,7 @@ pub fn run(args: &Args) -> Outcome {
         .iter()
         .map(|t| parse_tuned(t))
         .collect::<Result<_, _>>()?;
-    spherebot_sim::tune::validate(&gains)?;
+    spherebot_lab::tune::validate(&gains)?;
     if !known_metric(&args.metric) {
         return Err(Failure::Error(format!(
             "--metric {}: no metric has this name",
@@ -287,7 +287,7 @@ pub fn run(args: &Args) -> Outcome {
     let runs_before = std::sync::atomic::AtomicU64::new(0);
     let started = std::time::Instant::now();
     let ran = std::cell::Cell::new(0u64);
-    let mut so_far: Vec<spherebot_sim::tune::Evaluation> = Vec::new();
+    let mut so_far: Vec<spherebot_lab::tune::Evaluation> = Vec::new();
     let bar = if tty {
         let bar = indicatif::ProgressBar::new(args.runs);
         let style = indicatif::ProgressStyle::with_template(
@@ -328,7 +328,7 @@ pub fn run(args: &Args) -> Outcome {
         ran.set(ran.get() + 1);
         Ok(Some(outcome_of(&result, &objective)))
     };
-    let mut on_evaluation = |e: &spherebot_sim::tune::Evaluation| {
+    let mut on_evaluation = |e: &spherebot_lab::tune::Evaluation| {
         evaluations_seen.set(e.index + 1);
         let values: Vec<String> = gains
             .iter()

@@ -2,7 +2,7 @@
 //! values that stand for its support when a sweep is checked.
 
 use super::error::SweepError;
-use crate::rng::Xoshiro256;
+use spherebot_sim::rng::Xoshiro256;
 use toml::Value;
 
 /// How a swept key is drawn.

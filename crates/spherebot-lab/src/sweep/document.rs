@@ -4,9 +4,9 @@
 
 use super::distribution::{inline, Distribution};
 use super::error::SweepError;
-use crate::error::one_line;
-use crate::rng::{run_seed, Xoshiro256};
-use crate::scenario::{ineffective_keys, Ineffective, Scenario, ScenarioError};
+use spherebot_sim::error::one_line;
+use spherebot_sim::rng::{run_seed, Xoshiro256};
+use spherebot_sim::scenario::{ineffective_keys, Ineffective, Scenario, ScenarioError};
 use std::path::Path;
 use toml::{Table, Value};
 
@@ -107,7 +107,7 @@ impl Sweep {
     /// file's name (and line, when known).
     pub fn from_file(path: &Path) -> Result<Sweep, String> {
         let name = path.display().to_string();
-        let text = crate::files::read_text_at_most(path, crate::files::INPUT_LIMIT)
+        let text = spherebot_sim::files::read_text_at_most(path, spherebot_sim::files::INPUT_LIMIT)
             .map_err(|e| format!("{name}: {e}"))?;
         Self::from_toml_str(&text).map_err(|e| {
             let e = e.to_string();

@@ -1,7 +1,7 @@
 //! Why a sweep file was rejected. A leaf of `sweep`: the distributions and
 //! the document both report through it.
 
-use crate::error::one_line;
+use spherebot_sim::error::one_line;
 
 /// Why a sweep file was rejected: one line naming the swept key when the
 /// problem is in `[sweep]`, e.g. `[sweep] "robot.shell_mass": uniform: lo

@@ -5,9 +5,9 @@
 //! per shard.
 
 use super::report::{csv_header, RunsCsv, ShardReport, SweepTable};
-use crate::files::Staged;
-use crate::report::Provenance;
 use serde::Deserialize;
+use spherebot_sim::files::Staged;
+use spherebot_sim::report::Provenance;
 use std::path::{Path, PathBuf};
 
 /// What a shard's `summary.json` must say to be merged.
@@ -192,7 +192,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(SweepTable, Staged), Strin
             .get(
                 2..header
                     .len()
-                    .saturating_sub(crate::metrics::METRICS.len() + 4),
+                    .saturating_sub(spherebot_sim::metrics::METRICS.len() + 4),
             )
             .unwrap_or_default()
             .to_vec();

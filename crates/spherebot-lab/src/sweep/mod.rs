@@ -16,7 +16,7 @@
 //! breakpoint. The sweep knows nothing of the scenario format: for run i it
 //! sets every key's sampled value in the TOML document (creating tables as
 //! needed), writes the document back and parses it with
-//! [`crate::scenario::Scenario::from_toml_str`], so every key that parser accepts can be
+//! [`spherebot_sim::scenario::Scenario::from_toml_str`], so every key that parser accepts can be
 //! swept, and a sampled value it rejects makes a failed run, not a crash.
 //!
 //! Distributions, each a one-key inline table:
@@ -56,7 +56,6 @@ pub mod merge;
 pub mod report;
 pub mod run;
 
-pub use crate::rng::{run_seed, splitmix64, Xoshiro256};
 pub use crate::statistics::{percentile, stats, Stats};
 pub use distribution::{Distribution, DISTRIBUTIONS};
 pub use document::{Parameter, Sweep};
@@ -68,8 +67,9 @@ pub use report::{
 pub use run::{
     in_sweep_run, simulate_metrics_only, sweep_runs, Plan, RunFailure, RunRecord, Shard,
 };
+pub use spherebot_sim::rng::{run_seed, splitmix64, Xoshiro256};
 
-use crate::report::Provenance;
+use spherebot_sim::report::Provenance;
 use std::sync::atomic::AtomicBool;
 
 /// A sweep held in memory: every finished run's record, in index order,

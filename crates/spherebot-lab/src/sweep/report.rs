@@ -6,10 +6,10 @@
 
 use super::distribution::inline;
 use super::run::{RunRecord, Shard};
-use crate::metrics::{DivergedField, METRICS};
-use crate::report::{Ordered, Provenance};
 use crate::statistics::{stats, StatsReport};
 use serde::Serialize;
+use spherebot_sim::metrics::{DivergedField, METRICS};
+use spherebot_sim::report::{Ordered, Provenance};
 use toml::Value;
 
 /// The header of `runs.csv`: `run`, `seed`, each swept key, `success`,
@@ -19,7 +19,7 @@ pub fn csv_header(keys: &[String]) -> Vec<String> {
     h.extend(keys.iter().cloned());
     h.extend(["success", "failure", "reason"].map(String::from));
     h.extend(METRICS.iter().map(|m| m.name.to_string()));
-    h.push(crate::metrics::DIVERGED.to_string());
+    h.push(spherebot_sim::metrics::DIVERGED.to_string());
     h
 }
 
@@ -54,7 +54,7 @@ pub fn record_cells(r: &RunRecord) -> Vec<String> {
         None => String::new(),
         Some(DivergedField::No(_)) => "false".into(),
         Some(DivergedField::Yes { t, reason }) => {
-            crate::error::one_line(&format!("diverged at t = {t:.4} s: {reason}"))
+            spherebot_sim::error::one_line(&format!("diverged at t = {t:.4} s: {reason}"))
         }
     });
     row

@@ -1,17 +1,17 @@
 //! Running a sweep: run i's values drawn from (seed, i), its scenario run by
-//! [`crate::runner`], the outcome a [`RunRecord`]. Runs go on all cores in
+//! [`spherebot_sim::runner`], the outcome a [`RunRecord`]. Runs go on all cores in
 //! chunks and come out in index order, one at a time, so nothing grows with
 //! the number of runs but what the caller keeps.
 
 use super::document::Sweep;
-use crate::error::{one_line, RunError};
-use crate::log::Divergence;
-use crate::metrics::Metrics;
-use crate::rng::run_seed;
-use crate::runner::{run_scenario, Failure, RunResult};
-use crate::scenario::Scenario;
-use crate::sink::NoRows;
 use rayon::prelude::*;
+use spherebot_sim::error::{one_line, RunError};
+use spherebot_sim::log::Divergence;
+use spherebot_sim::metrics::Metrics;
+use spherebot_sim::rng::run_seed;
+use spherebot_sim::runner::{run_scenario, Failure, RunResult};
+use spherebot_sim::scenario::Scenario;
+use spherebot_sim::sink::NoRows;
 use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
