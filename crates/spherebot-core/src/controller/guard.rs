@@ -188,7 +188,7 @@ impl<L: Law> Guarded<L> {
     /// `delta` rad (the sensor now reports x5 − `delta`): x5d moves with it,
     /// so e5 does not change. A firmware in f32 uses it to keep x5 small (e.g.
     /// subtracting whole turns from its encoder count), since f32 resolves a
-    /// large x5 coarsely (see [`Limits`]).
+    /// large x5 coarsely (see [`Limits`](super::Limits)).
     pub fn shift_position_origin(&mut self, delta: L::Real) {
         let r = &mut self.reference;
         if let Some(a) = &mut r.anchor {

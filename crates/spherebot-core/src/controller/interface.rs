@@ -38,7 +38,7 @@ pub struct Setpoint<F> {
     pub lean: F,
     /// θ̇d = x6d of (16): the rolling velocity, rad/s (forward speed θ̇d·R).
     /// The position reference x5d is its integral, started at the first
-    /// measured x5 (or at [`Guarded::set_position_reference`]).
+    /// measured x5 (or at [`Guarded::set_position_reference`](super::Guarded::set_position_reference)).
     pub velocity: F,
 }
 
@@ -67,7 +67,7 @@ pub struct Faults {
 /// f32 to ulp(x5)/2 = 2⁻²⁴·|x5|, i.e. 6·10⁻⁵ rad at 1 000 rad (175 m) but
 /// 0.5 rad at 10⁷ rad, where e5 is mostly rounding. A firmware in f32
 /// keeps x5 small by moving the origin of its measurement (an encoder
-/// count) and telling the controller with [`Guarded::shift_position_origin`].
+/// count) and telling the controller with [`Guarded::shift_position_origin`](super::Guarded::shift_position_origin).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
     /// |x3|, |x7|, rad: a sensor reports a pendulum angle in [−π, π].
@@ -166,7 +166,7 @@ pub struct ControllerConfig<F> {
 }
 
 /// A [`ControllerConfig`] whose every field has been checked: controllers
-/// are built from it without validation ([`Guarded::from_validated`]).
+/// are built from it without validation ([`Guarded::from_validated`](super::Guarded::from_validated)).
 /// The only ways to get one are [`ControllerConfig::validate`] and
 /// [`ValidatedConfig::checked`].
 #[derive(Clone, Copy, Debug, PartialEq)]
