@@ -223,7 +223,7 @@ fn reproduce_on_the_3d_plant_writes_the_path_figures() {
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("## Path following"), "{md}");
     let set = out.join("path-following");
-    for name in spherebot_sim::reproduce::PATHS {
+    for name in spherebot_lab::reproduce::PATHS {
         assert!(md.contains(&format!("| {name} |")), "{name}: {md}");
         let csv = std::fs::read_to_string(set.join(format!("{name}.csv"))).unwrap();
         let header = csv.lines().next().unwrap();

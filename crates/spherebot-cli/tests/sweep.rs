@@ -255,8 +255,13 @@ fn wait_for(lines: &mut impl Iterator<Item = String>, prefix: &str, seen: &mut V
 }
 
 fn interrupt(child: &std::process::Child) {
+    send(child, "-INT");
+}
+
+/// Sends `signal` (`-INT`, `-TERM`) to `child`.
+fn send(child: &std::process::Child, signal: &str) {
     let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
@@ -303,6 +308,29 @@ fn ctrl_c_writes_what_finished() {
     assert_eq!(summary["requested"], 1_000_000);
     assert!(summary["completed"].as_u64().unwrap() < 1_000_000);
     assert!(summary["note"].as_str().unwrap().starts_with("interrupted"));
+    assert!(partial_files(&dir).is_empty(), "{:?}", partial_files(&dir));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGTERM (what Slurm sends at a job's time limit, and `kill`) used to
+/// kill a sweep at once, leaving its hidden `.partial` files: it is taken
+/// as a Ctrl-C, so what finished is written, marked interrupted, exit 130,
+/// and no temporary file is left.
+#[cfg(unix)]
+#[test]
+fn sigterm_leaves_no_partial_files() {
+    let dir = temp_dir("sigterm");
+    let mut child = endless_sweep(&dir, "result");
+    let err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut lines = err.lines().map_while(Result::ok);
+    let mut seen = Vec::new();
+    wait_for(&mut lines, "sweep: 1000000 runs of short-sweep", &mut seen);
+    send(&child, "-TERM");
+    seen.extend(lines);
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{seen:?}");
+    let summary = consistent(&dir.join("result"));
+    assert_eq!(summary["interrupted"], true);
     assert!(partial_files(&dir).is_empty(), "{:?}", partial_files(&dir));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -11,8 +11,8 @@
 
 use crate::axes::{time_range, usable};
 use crate::figure::{
-    colours, constant, segments, time_span, title, Dash, Figure, Line, Panel, Path, Segment,
-    Series, TopView, BLACK,
+    colours, constant, divergences, segments, time_span, title, Dash, Figure, Line, Panel, Path,
+    Segment, Series, TopView, BLACK,
 };
 use crate::render;
 use spherebot_sim::guidance::PathShape;
@@ -189,6 +189,7 @@ pub(crate) fn guidance_figures(
             },
         ],
         x_range,
+        markers: divergences(&runs, &colour, x_range),
     };
     (top, figure)
 }
@@ -228,6 +229,7 @@ mod tests {
             label,
             rows,
             has_estimate: false,
+            diverged: None,
         }
     }
 

@@ -6,15 +6,15 @@ use crate::common::{
 };
 use clap::builder::TypedValueParser;
 use spherebot_core::Preset;
+use spherebot_lab::comparison::compare;
+use spherebot_lab::reproduce::{Run, BEYOND_THE_PAPER, CONTROLLERS};
+use spherebot_lab::summary::obstacle_headline;
 use spherebot_plot::{write_figures, write_section5_figures, Series};
-use spherebot_sim::comparison::compare;
 use spherebot_sim::files::{OutputDir, StagedDir};
 use spherebot_sim::output::shortest;
 use spherebot_sim::plant_spec::PlantKind;
 use spherebot_sim::report::Provenance;
-use spherebot_sim::reproduce::{Run, BEYOND_THE_PAPER, CONTROLLERS};
 use spherebot_sim::scenario::Scenario;
-use spherebot_sim::summary::obstacle_headline;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -188,9 +188,9 @@ pub fn run(args: &Args) -> Outcome {
 /// the path with the true and the estimated pose, cross-track against
 /// time), all put in place together. Returns the Markdown table.
 fn path_following(dir: &std::path::Path, files: &[ScenarioFile]) -> Result<String, Failure> {
+    use spherebot_lab::reproduce::{follow_paths, paths_markdown};
     use spherebot_sim::files::{commit_set, stage_json, Staged};
     use spherebot_sim::report::MetricsReport;
-    use spherebot_sim::reproduce::{follow_paths, paths_markdown};
     use spherebot_sim::sink::CsvRows;
     std::fs::create_dir_all(dir)
         .map_err(|e| format!("cannot create directory {}: {e}", dir.display()))?;
@@ -234,6 +234,7 @@ fn path_following(dir: &std::path::Path, files: &[ScenarioFile]) -> Result<Strin
             label: &label,
             rows: &run.log.rows,
             has_estimate: false,
+            diverged: run.log.diverged.as_ref().map(|d| d.t),
         };
         let subtitle = format!(
             "{}, {} gains, 3D plant",
@@ -254,7 +255,7 @@ fn path_following(dir: &std::path::Path, files: &[ScenarioFile]) -> Result<Strin
 }
 
 /// Runs `scenario` with every controller under every preset
-/// ([`spherebot_sim::comparison::compare`]) into `dir`, draws the figures
+/// ([`spherebot_lab::comparison::compare`]) into `dir`, draws the figures
 /// with `draw` into figures/<preset>/, and puts files and figures in place
 /// together. Returns the Markdown summary.
 fn comparison(
@@ -283,6 +284,7 @@ fn comparison(
                 label,
                 rows: &r.log.rows,
                 has_estimate: r.metrics.iae_xi_x_err.is_some(),
+                diverged: r.log.diverged.as_ref().map(|d| d.t),
             })
             .collect();
         let fig_dir = figures.temp_path().join(preset.name());

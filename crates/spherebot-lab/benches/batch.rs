@@ -3,12 +3,12 @@
 //! sensor, ±20 % robots), 32 runs of 0.5 s (5 001 RK4 steps each), on rayon
 //! pools of 1 and 2 threads.
 //!
-//! `cargo bench -p spherebot-sim --bench batch`; the runs/s, the ns per
+//! `cargo bench -p spherebot-lab --bench batch`; the runs/s, the ns per
 //! run-step and the ratio batch / scalar are printed at the end.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use spherebot_lab::sweep::{run_sweep_on, Sweep, SweepResult};
 use spherebot_sim::batch::Engine;
-use spherebot_sim::sweep::{run_sweep_on, Sweep, SweepResult};
 use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};

@@ -1,18 +1,18 @@
 //! Running a sweep: run i's values drawn from (seed, i), its scenario run by
-//! [`crate::runner`], the outcome a [`RunRecord`]. Runs go on all cores in
+//! [`spherebot_sim::runner`], the outcome a [`RunRecord`]. Runs go on all cores in
 //! chunks and come out in index order, one at a time, so nothing grows with
 //! the number of runs but what the caller keeps.
 
 use super::document::Sweep;
-use crate::batch::{run_batch, unsupported, Engine};
-use crate::error::{one_line, RunError};
-use crate::log::Divergence;
-use crate::metrics::Metrics;
-use crate::rng::run_seed;
-use crate::runner::{run_scenario, Failure, RunResult};
-use crate::scenario::Scenario;
-use crate::sink::NoRows;
 use rayon::prelude::*;
+use spherebot_sim::batch::{run_batch, unsupported, Engine};
+use spherebot_sim::error::{one_line, RunError};
+use spherebot_sim::log::Divergence;
+use spherebot_sim::metrics::Metrics;
+use spherebot_sim::rng::run_seed;
+use spherebot_sim::runner::{run_scenario, Failure, RunResult};
+use spherebot_sim::scenario::Scenario;
+use spherebot_sim::sink::NoRows;
 use std::cell::Cell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -296,7 +296,7 @@ const BATCH_GROUP: usize = 32;
 
 /// [`sweep_runs`] on `engine`, with `f64` controllers and no rows, as
 /// [`simulate_metrics_only`]. On [`Engine::Batch`], the runs the batch
-/// engine covers go in SIMD lanes ([`crate::batch`]); the others run on the
+/// engine covers go in SIMD lanes ([`spherebot_sim::batch`]); the others run on the
 /// scalar engine, and `note` is called once with the first feature that
 /// sent a run there (`"the 3D plant"`). A batch that panics is run again
 /// one run at a time, so that the panicking run is the one recorded.

@@ -3,11 +3,11 @@
 //! (boundary layers), the same failures, whatever the order lanes refill.
 
 use serde_json::Value as Json;
+use spherebot_lab::sweep::Sweep;
 use spherebot_sim::batch::{run_batch, unsupported};
 use spherebot_sim::runner::run_scenario;
 use spherebot_sim::scenario::Scenario;
 use spherebot_sim::sink::NoRows;
-use spherebot_sim::sweep::Sweep;
 
 /// scenarios/robustness.toml with the robust preset, cut to `duration` s.
 fn robustness(duration: f64) -> Sweep {
