@@ -207,7 +207,8 @@ class Sweep(Mapping):
 
 
 def sweep(scenario: ScenarioLike, runs: int, seed: int = 1,
-          shard: "tuple[int, int] | None" = None, **overrides: Any) -> Sweep:
+          shard: "tuple[int, int] | None" = None, *, engine: str = "batch",
+          **overrides: Any) -> Sweep:
     """Runs the Monte-Carlo sweep of ``scenario``'s ``[sweep]`` table as
     ``spherebot sweep`` does: run i draws its keys from (seed, i), whatever
     the threads; every core, without the GIL.
@@ -219,6 +220,9 @@ def sweep(scenario: ScenarioLike, runs: int, seed: int = 1,
         seed: ``--seed``.
         shard: ``(k, n)``: only the runs i with i mod n = k - 1 (``--shard
             k/n``); :func:`merge` of the n shards is the whole sweep.
+        engine: ``"batch"`` (runs stepped together in SIMD lanes, the
+            default, as ``--engine batch``) or ``"scalar"``; runs the batch
+            engine does not cover go on the scalar one with one note.
         **overrides: dotted keys fixed in every run (as ``--controller`` /
             ``--gains``), e.g. ``**{"controller.kind": "pid"}``; a swept key
             cannot be fixed.
@@ -232,7 +236,7 @@ def sweep(scenario: ScenarioLike, runs: int, seed: int = 1,
     s = Scenario(scenario)
     csv, summary = _native.sweep(s, int(runs), int(seed),
                                  None if shard is None else (int(shard[0]), int(shard[1])),
-                                 overrides or None)
+                                 overrides or None, str(engine))
     return Sweep(csv, summary)
 
 

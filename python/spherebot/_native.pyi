@@ -65,8 +65,10 @@ def sweep(
     seed: int = 1,
     shard: Optional[Tuple[int, int]] = None,
     overrides: Optional[Mapping[str, Any]] = None,
+    engine: str = "batch",
 ) -> Tuple[bytes, str]:
-    """A sweep, as `spherebot sweep`: (runs.csv bytes, summary.json text)."""
+    """A sweep, as `spherebot sweep --engine ENGINE`: (runs.csv bytes,
+    summary.json text)."""
 
 def merge(shards: Sequence[str], out: str) -> Tuple[bytes, str]:
     """`spherebot sweep-merge` of shard folders into `out`: (runs.csv

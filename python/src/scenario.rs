@@ -4,10 +4,10 @@ use crate::convert::to_toml;
 use crate::errors::scenario_error;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
-use spherebot_sim::files::{read_text_at_most, INPUT_LIMIT};
-use spherebot_sim::scenario::Scenario as Resolved;
 use spherebot_lab::sweep::document::set_path;
 use spherebot_lab::sweep::Sweep;
+use spherebot_sim::files::{read_text_at_most, INPUT_LIMIT};
+use spherebot_sim::scenario::Scenario as Resolved;
 use std::path::{Path, PathBuf};
 
 /// A scenario: a TOML document (read from a file or given as text), the

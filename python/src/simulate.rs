@@ -65,8 +65,7 @@ impl RowSink for Columns {
                 );
                 let extra = if kinds.0 { POSE_HEADER.len() } else { 0 }
                     + if kinds.1 { GUIDANCE_HEADER.len() } else { 0 };
-                self.columns
-                    .extend(std::iter::repeat_n(Vec::new(), extra));
+                self.columns.extend(std::iter::repeat_n(Vec::new(), extra));
                 self.with_pose = Some(kinds);
                 kinds
             }

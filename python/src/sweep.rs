@@ -8,11 +8,12 @@ use crate::scenario::Scenario;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
-use spherebot_sim::files::{commit_all, commit_set, stage_json, OutputDir, Staged};
 use spherebot_lab::sweep::{
-    check_capacity, merge as merge_shards, record_cells, simulate_metrics_only, sweep_runs,
-    table_for, Plan, RunsCsv, Shard, SweepTable,
+    check_capacity, merge as merge_shards, record_cells, sweep_runs_on, table_for, Plan, RunsCsv,
+    Shard, SweepTable,
 };
+use spherebot_sim::batch::Engine;
+use spherebot_sim::files::{commit_all, commit_set, stage_json, OutputDir, Staged};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -25,11 +26,12 @@ fn summary_text(table: &SweepTable) -> PyResult<String> {
 
 /// Runs `runs` runs of `scenario`'s `[sweep]` with `seed` (only shard
 /// `shard` = (K, N) of them, when given), `overrides` fixed in every run as
-/// the CLI's `--controller` / `--gains` are; returns (runs.csv bytes,
-/// summary.json text). The runs go on every core without the GIL; Ctrl-C
-/// stops new runs and raises KeyboardInterrupt once the started ones end.
+/// the CLI's `--controller` / `--gains` are, on `engine` ("batch" or
+/// "scalar", the CLI's `--engine`); returns (runs.csv bytes, summary.json
+/// text). The runs go on every core without the GIL; Ctrl-C stops new runs
+/// and raises KeyboardInterrupt once the started ones end.
 #[pyfunction]
-#[pyo3(signature = (scenario, runs, seed=1, shard=None, overrides=None))]
+#[pyo3(signature = (scenario, runs, seed=1, shard=None, overrides=None, engine="batch"))]
 pub fn sweep<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyAny>,
@@ -37,7 +39,9 @@ pub fn sweep<'py>(
     seed: u64,
     shard: Option<(u64, u64)>,
     overrides: Option<&Bound<'py, PyDict>>,
+    engine: &str,
 ) -> PyResult<(Bound<'py, PyBytes>, String)> {
+    let engine = Engine::parse(engine).map_err(|e| scenario_error(format!("engine: {e}")))?;
     let scenario = Scenario::coerce(scenario)?;
     let mut sweep = scenario.sweep()?;
     if let Some(d) = overrides {
@@ -69,12 +73,13 @@ pub fn sweep<'py>(
         let keys = table.keys.clone();
         let fail = |e: std::io::Error| format!("cannot write runs.csv: {e}");
         let mut csv = RunsCsv::new(Vec::new(), &keys).map_err(fail)?;
-        sweep_runs(
+        sweep_runs_on(
+            engine,
             sweep,
             Plan { runs, seed, shard },
             stop,
             &|_| {},
-            &simulate_metrics_only,
+            &|note| eprintln!("note: {note}"),
             &mut |record| {
                 let cells = record_cells(&record);
                 csv.push(&cells).map_err(fail)?;

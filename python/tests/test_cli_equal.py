@@ -152,6 +152,13 @@ def test_sweep_equals_the_cli(tmp_path, cli):
     assert sw["run"].dtype == np.uint64 and list(sw["run"]) == list(range(12))
     assert sw["success"].dtype == bool
     assert sw["iae_x1"].dtype == np.float64 and sw["iae_x1"].shape == (12,)
+    # The scalar engine, as --engine scalar.
+    cli("sweep", "--scenario", path, "--runs", 12, "--seed", 7, "--engine", "scalar",
+        "--out", tmp_path / "scalar")
+    scalar = spherebot.sweep(path, runs=12, seed=7, engine="scalar")
+    assert scalar.runs_csv == (tmp_path / "scalar" / "runs.csv").read_bytes()
+    with pytest.raises(spherebot.ScenarioError, match="engine"):
+        spherebot.sweep(path, runs=2, engine="gpu")
 
 
 def test_shards_merge_into_the_whole_sweep(tmp_path, cli):
