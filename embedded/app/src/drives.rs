@@ -1,6 +1,6 @@
 //! Torque to PWM through spherebot-core's inverses of the actuator models
-//! (docs/HARDWARE.md): τx → the servo position that takes the pendulum
-//! where τx would in one period ([`ServoDrive`]) → its pulse
+//! (docs/HARDWARE.md): τx → the servo position whose 20 ms frame delivers
+//! τx on average ([`ServoDrive`], one inverse per frame) → its pulse
 //! (`HobbyServo::pulse`); τy → the duty that makes τy at the encoder's
 //! speed ([`MotorDrive`]). The same code `spherebot simulate` runs with
 //! `[hardware]`.
@@ -24,8 +24,12 @@ pub struct Outputs {
     pub servo_half_us: u16,
     /// Motor duty −255..255.
     pub motor_duty: i16,
-    /// β*, the pendulum angle the servo was told (for the estimator), rad.
+    /// β predicted one period after the command (the estimator's servo
+    /// model input at the next sample), rad.
     pub servo_angle: f32,
+    /// β predicted at the end of the servo's frame (its input at the
+    /// sample after that), rad.
+    pub servo_frame_end: f32,
 }
 
 /// Rounds half away from zero, saturating (`as` saturates).
@@ -59,13 +63,20 @@ impl Drives {
     pub fn command(&self, x: &State<f32>, torque: [f32; 2], disturbance: f32) -> Outputs {
         let s = self.servo.command(x, torque[0], disturbance);
         let pulse_us = self.servo.servo().pulse(s.angle);
-        // α̇ = γ̇_b + θ̇ ≈ x8 + x6 (exact at zero lean), as the host's chain.
-        let d = self.motor.duty(torque[1], x[5] + x[7]);
-        let m = i32::from(MOTOR_DUTY_MAX);
         Outputs {
             servo_half_us: clamp_servo(round(2.0 * pulse_us).clamp(0, i32::from(u16::MAX)) as u16),
-            motor_duty: round(d.duty * m as f32).clamp(-m, m) as i16,
+            motor_duty: self.motor_duty(x, torque[1]),
             servo_angle: s.pendulum_angle,
+            servo_frame_end: s.frame_end_angle,
         }
+    }
+
+    /// The motor's duty alone (the periods whose servo command no frame
+    /// would latch), −255..255.
+    pub fn motor_duty(&self, x: &State<f32>, torque: f32) -> i16 {
+        // α̇ = γ̇_b + θ̇ ≈ x8 + x6 (exact at zero lean), as the host's chain.
+        let d = self.motor.duty(torque, x[5] + x[7]);
+        let m = i32::from(MOTOR_DUTY_MAX);
+        round(d.duty * m as f32).clamp(-m, m) as i16
     }
 }

@@ -66,8 +66,11 @@ pub struct App {
     controller: Active,
     startup: Startup<f32>,
     predictor: Predictor<f32>,
-    /// β* told to the servo last period (the estimator's servo model input).
+    /// β the last servo command predicts at the next sample (the
+    /// estimator's servo model input).
     servo_angle: f32,
+    /// β the last servo command predicts at its frame's end.
+    servo_frame_end: f32,
     /// The torque applied since the last update (the predictor's input).
     applied: [f32; 2],
     /// The state predicted over the computation delay at the last update
@@ -100,6 +103,7 @@ impl App {
             startup: Startup::from_checked(robot::startup(), robot::PERIOD),
             predictor: Predictor::from_checked(&robot::MODEL, robot::COMPUTATION_DELAY),
             servo_angle: 0.0,
+            servo_frame_end: 0.0,
             applied: [0.0; 2],
             predicted: [0.0; 8],
             commanded: Setpoint {
@@ -216,13 +220,21 @@ impl App {
         board.run_led(mode == Mode::Running);
         let r = &mut self.report;
         if mode == Mode::Running {
-            let o = self
-                .drives
-                .command(&self.predicted, r.torque, r.estimate[0]);
-            self.servo_angle = o.servo_angle;
+            if servo_latched(self.period) {
+                let o = self
+                    .drives
+                    .command(&self.predicted, r.torque, r.estimate[0]);
+                self.servo_angle = o.servo_angle;
+                self.servo_frame_end = o.servo_frame_end;
+                r.servo_half_us = o.servo_half_us;
+                r.motor_duty = o.motor_duty;
+            } else {
+                // No frame starts before the next command: the servo keeps
+                // its pulse, the estimator gets β at the frame's end next.
+                self.servo_angle = self.servo_frame_end;
+                r.motor_duty = self.drives.motor_duty(&self.predicted, r.torque[1]);
+            }
             self.applied = r.torque;
-            r.servo_half_us = o.servo_half_us;
-            r.motor_duty = o.motor_duty;
         } else if mode == Mode::Idle
             && (bringup.servo_half_us().is_some() || bringup.motor_duty().is_some())
         {
@@ -233,6 +245,7 @@ impl App {
             r.servo_half_us = NEUTRAL;
             r.motor_duty = 0;
             self.servo_angle = 0.0;
+            self.servo_frame_end = 0.0;
             self.applied = [0.0; 2];
         }
         board.set_servo_half_us(r.servo_half_us);
@@ -319,6 +332,21 @@ impl App {
         (held, d.faults.asin_clamp[0] || d.faults.asin_clamp[1])
     }
 }
+
+/// Whether the servo latches period `period`'s command. The boards start
+/// the servo's 20 ms PWM frames with their clock, one period before the
+/// first tick, so a frame begins at each odd period's tick and takes the
+/// command of the even period before it, written ~1 ms after that tick.
+/// The host's chain (`spherebot_sim::onboard`) runs one inverse per frame
+/// for the command its servo latches in the same phase: the SITL's
+/// host-agreement test pins it (the other phase is 20 ms stale).
+pub fn servo_latched(period: u32) -> bool {
+    period.is_multiple_of(SERVO_FRAME_PERIODS)
+}
+
+/// Control periods per servo frame: [`robot::parts`]' 20 ms frame over the
+/// 10 ms period (checked by this crate's tests).
+pub const SERVO_FRAME_PERIODS: u32 = 2;
 
 /// The servo's neutral pulse, 0.5 µs units.
 pub const NEUTRAL: u16 = 2 * spherebot_link::board::SERVO_NEUTRAL_US;

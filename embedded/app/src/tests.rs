@@ -317,3 +317,16 @@ fn bringup_only_while_idle() {
     assert!(t[0].faults & faults::BRINGUP_REFUSED != 0);
     assert_eq!(t[0].mode, Mode::Running);
 }
+
+/// The servo's frame over the control period is [`SERVO_FRAME_PERIODS`];
+/// one period in each frame runs the servo's inverse.
+#[test]
+fn one_servo_inverse_per_frame() {
+    let frame = robot::parts().servo.frame_period;
+    assert_eq!(
+        (frame / robot::PERIOD).round() as u32,
+        crate::SERVO_FRAME_PERIODS
+    );
+    let latched = (0..10).filter(|&p| crate::servo_latched(p)).count();
+    assert_eq!(latched, 10 / crate::SERVO_FRAME_PERIODS as usize);
+}
