@@ -131,7 +131,11 @@ pub struct EstimationSpec {
     pub attitude_time_constant: f64,
     /// τ of the encoder rate's low-pass, s.
     pub rate_time_constant: f64,
-    /// τ of the servo model, s.
+    /// τ of the servo model, s: a lag on β where the servo's inverse
+    /// predicts its loop puts the pendulum. 0.03 by default (the corrected
+    /// preset, sign-switching, diverges at 0 on hardware-section-5); the
+    /// robust preset's chain files set 0 (docs/HARDWARE.md: the whole chain
+    /// within the bounds 2 % at 0.03, 78 % at 0).
     pub servo_time_constant: f64,
     /// The simulated MPU6050.
     pub imu: ImuModel,

@@ -15,8 +15,11 @@ const XI_X: f64 = 3.69;
 
 fn servo_and_motor(from_rest: bool) -> Scenario {
     let text = common::read_repo_file("scenarios/robustness-chain.toml");
+    // Without the [estimation] table (its lines up to the blank line).
+    let start = text.find("[estimation]\n").unwrap();
+    let end = start + text[start..].find("\n\n").unwrap();
+    let text = format!("{}{}", &text[..start], &text[end..]);
     let mut text = text
-        .replace("[estimation]\nenabled = true\n", "")
         .replace("computation_delay = 0.0095", "computation_delay = 0.0")
         .replace("delay_compensation = true", "delay_compensation = false");
     text.truncate(text.find("[sweep]").unwrap());

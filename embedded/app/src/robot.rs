@@ -75,7 +75,10 @@ pub fn estimator(hw: &HardwareParams<f32>) -> EstimatorConfig<f32> {
             rate_time_constant: 0.03,
         },
         servo: ServoModelConfig {
-            time_constant: 0.03,
+            // 0: β is where the servo's inverse predicts its loop puts it
+            // (a lag on top lags it twice; docs/HARDWARE.md), as the robust
+            // chain's scenario files (switch-on-nano33ble.toml).
+            time_constant: 0.0,
             max_rate: hw.servo.no_load_speed / hw.cable_ratio,
         },
         initial_shell_angle: 0.0,
