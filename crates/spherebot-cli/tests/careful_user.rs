@@ -54,6 +54,24 @@ fn estimation_keys_without_enabled_are_named() {
     );
     assert!(on.status.success(), "{}", stderr(&on));
     assert!(notes(&on).is_empty(), "{:?}", notes(&on));
+    // The servo model's lag acts only on a modelled servo.
+    let ideal = check(
+        "duration = 0.1\n[estimation]\nenabled = true\nservo_time_constant = 0.0\n",
+        &[],
+    );
+    assert!(ideal.status.success(), "{}", stderr(&ideal));
+    let n = notes(&ideal);
+    assert!(
+        n.len() == 1
+            && n[0].contains("estimation.servo_time_constant has no effect")
+            && n[0].contains("[hardware]"),
+        "{n:?}"
+    );
+    let modelled = check(
+        "duration = 0.1\n[hardware]\n[estimation]\nenabled = true\nservo_time_constant = 0.0\n",
+        &[],
+    );
+    assert!(notes(&modelled).is_empty(), "{:?}", notes(&modelled));
 }
 
 #[test]

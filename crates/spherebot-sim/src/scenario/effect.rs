@@ -137,6 +137,18 @@ pub fn ineffective_keys(doc: &Table, s: &Scenario) -> Vec<Ineffective> {
             }
         }
     }
+    if s.onboard.estimation.is_some() && s.onboard.hardware.is_none() {
+        if let Some(key) = keys_under(doc, &["estimation"])
+            .into_iter()
+            .find(|k| k == "estimation.servo_time_constant")
+        {
+            push(
+                key,
+                "without [hardware] the servo is ideal and the estimator is given its true angle"
+                    .into(),
+            );
+        }
+    }
     if s.plant.kind == PlantKind::Decoupled {
         let plant = keys_under(doc, &["plant"])
             .into_iter()
