@@ -21,6 +21,12 @@
 //! square root, three divides, ~40 multiplies) plus 24 multiply–adds, about
 //! a fifth of a UESMC update; the controller's own evaluation at the
 //! predicted state is the one it does anyway.
+//!
+//! [`Predictor::rates_only_on_balance`] takes the balance channel's
+//! accelerations as 0 (x1..x4 advanced by their rates): what the
+//! simulator's chain and the firmware run, because on the 3D robot the
+//! roll's model accelerations of (7) miss its coupling to the shell's
+//! rolling and turning (docs/HARDWARE.md).
 
 use crate::model::MassProperties;
 use crate::params::{require_non_negative, ParamError, RobotParams};
@@ -32,6 +38,9 @@ use crate::real::Real;
 pub struct Predictor<F> {
     mass: MassProperties<F>,
     delay: F,
+    /// Whether the balance channel (x1..x4) is advanced with its model
+    /// accelerations (else by its rates alone).
+    balance_accelerations: bool,
 }
 
 /// x advanced by `delay` with the accelerations `a` = (ẍ1, ẍ3, ẍ5, ẍ7) held.
@@ -60,7 +69,21 @@ impl<F: Real> Predictor<F> {
         Self {
             mass: MassProperties::of(model),
             delay,
+            balance_accelerations: true,
         }
+    }
+
+    /// The same predictor with the balance channel (x1..x4) advanced by
+    /// its rates alone (its accelerations taken as 0), the velocity
+    /// channel as before. On the 3D robot the roll's model accelerations
+    /// of (7) leave out its coupling to the shell's rolling and turning,
+    /// and predicting with them loses robots that a rate-only balance
+    /// prediction keeps (docs/HARDWARE.md: 7 of 60 against 59 of 60
+    /// through the whole chain); the balance angles then miss by O(δ²),
+    /// its rates by O(δ).
+    pub fn rates_only_on_balance(mut self) -> Self {
+        self.balance_accelerations = false;
+        self
     }
 
     /// The delay, s.
@@ -93,7 +116,11 @@ impl<F: Real> Predictor<F> {
             let (p, q) = e.accelerations(tau, d[0]);
             (p - (e.beta1 + e.h1) * d[1], q - (e.beta2 + e.h2) * d[1])
         };
-        let (a1, a3) = row(&t.balance_terms, torque[0], lumped[0]);
+        let (a1, a3) = if self.balance_accelerations {
+            row(&t.balance_terms, torque[0], lumped[0])
+        } else {
+            (F::zero(), F::zero())
+        };
         let (a5, a7) = row(&t.velocity_terms, torque[1], lumped[1]);
         advance(x, [a1, a3, a5, a7], self.delay)
     }
@@ -206,6 +233,18 @@ mod tests {
             h * extra[0]
         );
         assert!((a[3] - b[3] - h * extra[1]).abs() < 1e-12);
+        // Rates alone on the balance channel: x1..x4 advanced by their
+        // rates, x5..x8 as the full prediction.
+        let d = 0.0095;
+        let full = Predictor::new(&p, d).unwrap();
+        let lumped = [[xi[0], d2], [xi[1], 0.1]];
+        let r = full.rates_only_on_balance().predict_lumped(&x, tau, lumped);
+        let f = full.predict_lumped(&x, tau, lumped);
+        for i in [0, 2] {
+            assert_eq!(r[i], x[i] + d * x[i + 1]);
+            assert_eq!(r[i + 1], x[i + 1]);
+        }
+        assert_eq!(r[4..], f[4..]);
         let zero = Predictor::new(&p, 0.0).unwrap();
         assert_eq!(zero.predict(&x, tau, xi), x);
         assert!(Predictor::new(&p, -1.0).is_err());

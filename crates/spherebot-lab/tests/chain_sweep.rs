@@ -44,3 +44,24 @@ fn robots_off_the_model_balance_through_the_chain_from_switch_on() {
         assert!(e.p95[5] < 0.1, "run {}: x6 p95 {}", r.index, e.p95[5]);
     }
 }
+
+/// The same six robots on the 3D plant, 10 s: each keeps the shaft tilt
+/// within 0.1 rad after 6 s (measured 0.016–0.033; the whole chain's 60-robot figure, 59 of 60,
+/// is docs/HARDWARE.md's). Predicting the balance channel with its model
+/// accelerations lost most of them (7 of 60).
+#[test]
+fn robots_off_the_model_keep_their_tilt_on_the_3d_plant() {
+    let text = common::read_repo_file("scenarios/robustness-chain.toml")
+        .replace("duration = 20.0", "duration = 10.0")
+        .replace("[initial]\n", "[plant]\nkind = \"3d\"\n\n[initial]\n");
+    let sweep = Sweep::from_toml_str(&text).unwrap();
+    let stop = AtomicBool::new(false);
+    let result = run_sweep(&sweep, 6, 1, &stop, &|_| {});
+    assert_eq!(result.runs.len(), 6);
+    for r in &result.runs {
+        assert!(r.success(), "run {}: {}", r.index, r.reason());
+        let path = r.metrics.as_ref().unwrap().path.unwrap();
+        let tilt = path.tilt_max_after_6s.unwrap();
+        assert!(tilt <= 0.1, "run {}: tilt after 6 s {tilt}", r.index);
+    }
+}

@@ -101,7 +101,8 @@ impl App {
             drives: drives::Drives::build(),
             controller: Active::from_validated(robot::CONFIG),
             startup: Startup::from_checked(robot::startup(), robot::PERIOD),
-            predictor: Predictor::from_checked(&robot::MODEL, robot::COMPUTATION_DELAY),
+            predictor: Predictor::from_checked(&robot::MODEL, robot::COMPUTATION_DELAY)
+                .rates_only_on_balance(),
             servo_angle: 0.0,
             servo_frame_end: 0.0,
             applied: [0.0; 2],

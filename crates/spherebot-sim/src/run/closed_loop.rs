@@ -152,11 +152,14 @@ fn run_loop<F: Real, P: RunPlant, B>(
     };
     let predictor = match s.controller.delay_compensation {
         true => Some(
+            // The balance channel by its rates alone: its model
+            // accelerations lose the 3D robot (docs/HARDWARE.md).
             spherebot_core::predictor::Predictor::<F>::new(
                 &model.cast(),
                 F::of(s.controller.computation_delay),
             )
-            .map_err(|e| RunError::Config(e.to_string()))?,
+            .map_err(|e| RunError::Config(e.to_string()))?
+            .rates_only_on_balance(),
         ),
         false => None,
     };
