@@ -28,6 +28,9 @@ mod robot;
 mod servo;
 #[cfg(not(feature = "estimation"))]
 mod stand_in;
+// The supervisor is the board-independent application's (embedded/app),
+// one file for both boards.
+#[path = "../../app/src/supervisor.rs"]
 mod supervisor;
 mod tick;
 mod twi;
