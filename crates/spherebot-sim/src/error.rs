@@ -33,6 +33,9 @@ pub enum RunError {
     Config(String),
     /// Writing the rows failed (e.g. a full disk): one line naming the file.
     Output(String),
+    /// A firmware image in the loop did not close its loop or could not go
+    /// on (crate::run::Image): one line.
+    Image(String),
 }
 
 impl std::fmt::Display for RunError {
@@ -40,6 +43,7 @@ impl std::fmt::Display for RunError {
         match self {
             RunError::Config(m) => write!(f, "controller configuration: {m}"),
             RunError::Output(m) => f.write_str(m),
+            RunError::Image(m) => write!(f, "firmware image: {m}"),
         }
     }
 }

@@ -19,7 +19,7 @@
 use crate::error::RunError;
 use crate::log::RunLog;
 use crate::metrics::{Accumulator, Metrics};
-use crate::run::simulate_until;
+use crate::run::{simulate_image, simulate_until, Image};
 use crate::scenario::{ControllerKind, Scenario};
 use crate::sink::{KeptRows, RowSink};
 use spherebot_core::Real;
@@ -133,4 +133,32 @@ pub fn simulate_with_metrics<F: Real>(scenario: &Scenario) -> Result<(RunLog, Me
     let mut r = run_scenario::<F>(scenario, &mut rows)?;
     r.log.rows = rows.into_rows();
     Ok((r.log, r.metrics))
+}
+
+/// [`run_scenario`] with a firmware image in the controller's place
+/// ([`crate::run::simulate_image`]): the same plant, Ξ(t), setpoints,
+/// rows to `sink` and metrics.
+pub fn run_image_scenario(
+    scenario: &Scenario,
+    image: &mut dyn Image,
+    sink: &mut dyn RowSink,
+) -> Result<RunResult, RunError> {
+    let mut acc = accumulator_for(scenario);
+    let every = (scenario.output_period / scenario.step).round().max(1.0) as u64;
+    let mut k = 0u64;
+    let (log, failed) = simulate_image::<RunError>(scenario, image, |row| {
+        acc.push(row);
+        if k.is_multiple_of(every) {
+            if let Err(e) = sink.push(k / every, row) {
+                return ControlFlow::Break(e);
+            }
+        }
+        k += 1;
+        ControlFlow::Continue(())
+    })?;
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    let metrics = acc.finish(log.asin_clamps, log.faults, log.diverged.as_ref());
+    Ok(RunResult { log, metrics })
 }

@@ -276,7 +276,7 @@ fn settle(
         }
         Ok(Err(e)) => {
             record.failure = Some(RunFailure::Config(match e {
-                RunError::Config(m) | RunError::Output(m) => m,
+                RunError::Config(m) | RunError::Output(m) | RunError::Image(m) => m,
             }));
         }
         Err(payload) => {

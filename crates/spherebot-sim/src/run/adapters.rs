@@ -1,5 +1,8 @@
 //! The plant adapters: the decoupled model (6) + (12) and the 3D plant of
-//! docs/PLANT3D.md behind one interface, [`RunPlant`], which the loop steps.
+//! docs/PLANT3D.md behind one interface, [`RunPlant`], which the run loop
+//! steps (the host's controller, or a firmware image in the loop through
+//! [`super::image`]). [`plant_for`] builds the one a scenario's `[plant]`
+//! asks for.
 
 use crate::integrator::rk4_step_from;
 use crate::log::{bad_state, Cause, Pose};
@@ -10,8 +13,58 @@ use spherebot_core::guidance::wrap_angle;
 use spherebot_core::plant::CoupledTerms;
 use spherebot_core::{Plant, State};
 
-/// A plant as the run loop sees it.
-pub(super) trait RunPlant {
+use crate::error::RunError;
+use crate::plant_spec::PlantKind;
+use crate::scenario::Scenario;
+
+/// The decoupled plant of a scenario, from its initial state (with its
+/// opposing rolling friction when the scenario asks for it).
+pub fn decoupled_for(scenario: &Scenario) -> Decoupled {
+    Decoupled {
+        plant: Plant::new(scenario.robot),
+        robot: scenario.robot,
+        x: scenario.initial,
+        terms: None,
+        friction_rate: scenario.rolling_friction_opposes.then_some(
+            match scenario.plant.contact.rolling_resistance {
+                crate::plant3d::RollingResistance::Opposing { rate } => rate,
+                crate::plant3d::RollingResistance::AlongShaft => 0.05,
+            },
+        ),
+    }
+}
+
+/// The 3D plant of a scenario (`[plant] kind = "3d"`), from its initial
+/// state; a configuration error in one line.
+pub fn three_d_for(scenario: &Scenario) -> Result<ThreeD, RunError> {
+    scenario
+        .plant
+        .plant3d(&scenario.robot)
+        .and_then(|plant| {
+            let state = plant.initial_state(&scenario.initial)?;
+            Ok(ThreeD::new(
+                plant,
+                state,
+                scenario.plant.observe,
+                scenario.robot,
+            ))
+        })
+        .map_err(|e| RunError::Config(format!("3D plant: {e}")))
+}
+
+/// The plant a scenario's `[plant] kind` asks for, behind the interface.
+pub fn plant_for(scenario: &Scenario) -> Result<Box<dyn RunPlant>, RunError> {
+    Ok(match scenario.plant.kind {
+        PlantKind::Decoupled => Box::new(decoupled_for(scenario)),
+        PlantKind::ThreeD => Box::new(three_d_for(scenario)?),
+    })
+}
+
+/// A plant as the run loop sees it: its state x1..x8, what its sensors
+/// read ([`BoxSignals`]: the IMU's specific force and rates, the joints for
+/// the encoder and the servo) and one RK4 step under torques (τx, τy) and
+/// the disturbance Ξ = (Ξx, Ξy).
+pub trait RunPlant {
     /// x1..x8 (world frame on the 3D plant), logged.
     fn state(&self) -> State<f64>;
     /// What the sensor model is given.
@@ -58,9 +111,12 @@ pub(super) trait RunPlant {
 }
 
 /// The decoupled model (6) + (12).
-pub(super) struct Decoupled {
+pub struct Decoupled {
+    /// The model (6) + (12) of `robot`.
     pub plant: Plant<f64>,
+    /// The robot's parameters (the IMU's synthesis needs g and R).
     pub robot: spherebot_core::RobotParams<f64>,
+    /// x1..x8 now.
     pub x: State<f64>,
     /// The model at the current x: the true references and RK4's first stage.
     pub terms: Option<CoupledTerms<f64>>,
@@ -144,7 +200,7 @@ impl RunPlant for Decoupled {
 }
 
 /// The 3D plant of docs/PLANT3D.md.
-pub(super) struct ThreeD {
+pub struct ThreeD {
     plant: Plant3d,
     state: State3d,
     observe: Observe,

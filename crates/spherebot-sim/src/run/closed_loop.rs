@@ -2,7 +2,7 @@
 //! `control_period` and held in between (after its computation delay),
 //! the on-board chain and guidance in between, every step to an observer.
 
-use super::adapters::{Decoupled, RunPlant, ThreeD};
+use super::adapters::{decoupled_for, three_d_for, RunPlant};
 use super::dispatch::AnyController;
 use crate::actuator::Actuator;
 use crate::disturbance;
@@ -14,7 +14,7 @@ use crate::scenario::Scenario;
 use crate::sensor::Sensor;
 use spherebot_core::controller::{Faults, Measurement, Setpoint};
 use spherebot_core::guidance::{wrap_angle, Guidance, Path, PoseEstimate};
-use spherebot_core::{Plant, Real};
+use spherebot_core::Real;
 use std::ops::ControlFlow;
 
 /// Runs a scenario with an `f64` controller and keeps every row (for short
@@ -63,37 +63,8 @@ pub fn simulate_until<F: Real, B>(
     observe: impl FnMut(&Row) -> ControlFlow<B>,
 ) -> Result<(RunLog, Option<B>), RunError> {
     match scenario.plant.kind {
-        PlantKind::Decoupled => {
-            let plant = Decoupled {
-                plant: Plant::new(scenario.robot),
-                robot: scenario.robot,
-                x: scenario.initial,
-                terms: None,
-                friction_rate: scenario.rolling_friction_opposes.then_some(
-                    match scenario.plant.contact.rolling_resistance {
-                        crate::plant3d::RollingResistance::Opposing { rate } => rate,
-                        crate::plant3d::RollingResistance::AlongShaft => 0.05,
-                    },
-                ),
-            };
-            run_loop::<F, _, B>(scenario, plant, observe)
-        }
-        PlantKind::ThreeD => {
-            let plant = scenario
-                .plant
-                .plant3d(&scenario.robot)
-                .and_then(|plant| {
-                    let state = plant.initial_state(&scenario.initial)?;
-                    Ok(ThreeD::new(
-                        plant,
-                        state,
-                        scenario.plant.observe,
-                        scenario.robot,
-                    ))
-                })
-                .map_err(|e| RunError::Config(format!("3D plant: {e}")))?;
-            run_loop::<F, _, B>(scenario, plant, observe)
-        }
+        PlantKind::Decoupled => run_loop::<F, _, B>(scenario, decoupled_for(scenario), observe),
+        PlantKind::ThreeD => run_loop::<F, _, B>(scenario, three_d_for(scenario)?, observe),
     }
 }
 
