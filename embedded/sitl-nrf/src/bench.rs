@@ -1,19 +1,24 @@
 //! The lockstep: the image on unicorn's Cortex-M4 with [`crate::nrf`]'s
-//! peripherals, and spherebot's decoupled plant, on one 64 MHz clock.
+//! peripherals, in the controller's place in the host runner's loop
+//! (spherebot_sim::run::simulate_image: its plant, decoupled or 3D by the
+//! scenario's `[plant] kind`, Ξ(t), setpoints, rows, metrics and
+//! divergence), on one 64 MHz clock.
 //!
 //! Time. Every instruction executed is one cycle (a CPI-1 model of the
 //! Cortex-M4F; the real core takes more for loads, branches and
 //! FP divides, so awake times here are a lower bound: see
 //! docs/FIRMWARE.md). When the loop calls `spherebot_idle` the bench skips
-//! the clock to the next peripheral event. The plant takes one RK4 step
-//! per scenario `step` of that clock, with the outputs the PWMs hold.
+//! the clock to the next peripheral event. The runner asks for the image's
+//! clock to reach the end of each integration step; the outputs the PWMs
+//! hold then drive the plant over that step.
 //!
-//! The chain: the MPU6050's words from the plant's truth through
-//! spherebot-sim's IMU model (`[estimation]`), sampled when the burst
-//! starts; the encoder on α = γ_b + x5 at the motor's counts; the servo
-//! (spherebot-sim's model) on PWM0's pulse, taken at each 20 ms frame's
-//! start; the motor (spherebot-sim's DC motor) on PWM1's duty and the
-//! direction pin. Before the loop first closes (the run LED, P0.13,
+//! The chain: the MPU6050's words from the plant's truth (the box's
+//! specific force and rates, spherebot_sim::run::Probe) through
+//! spherebot-sim's IMU model (`[estimation.imu]`), sampled when the burst
+//! starts; the encoder on the motor's α at its counts; the servo's horn
+//! from PWM0's pulse, taken at each 20 ms frame's start, and the motor's
+//! duty from PWM1 and the direction pin, through the runner's servo and
+//! DC-motor models. Before the loop first closes (the run LED, P0.13,
 //! rising) the robot is held still at its initial pose, as `simulate`
 //! calibrates before t = 0; the plant's t = 0 is that period's burst.
 //!
@@ -23,19 +28,16 @@
 use crate::elf::Image;
 use crate::nrf::{self, Periph, CLOCK_HZ, UART_BYTE};
 use spherebot_core::controller::Faults;
-use spherebot_core::{Plant, State};
 use spherebot_link::{
     faults, Command, Decoder, Message, Poll, Session, Setpoint, Telemetry, TELEMETRY_FRAME,
 };
-use spherebot_sim::dc_motor::DcMotor;
-use spherebot_sim::disturbance;
-use spherebot_sim::imu::{joints, Imu};
-use spherebot_sim::integrator::rk4_step_from;
-use spherebot_sim::log::{bad_state, Divergence, Row};
+use spherebot_sim::imu::Imu;
+use spherebot_sim::log::Row;
 use spherebot_sim::metrics::Metrics;
-use spherebot_sim::runner::accumulator_for;
+use spherebot_sim::run::{Columns, Drive, Image as ImageInLoop, Probe};
+use spherebot_sim::runner::run_image_scenario;
 use spherebot_sim::scenario::Scenario;
-use spherebot_sim::servo::Servo;
+use spherebot_sim::sink::KeptRows;
 use std::collections::VecDeque;
 use unicorn_engine::unicorn_const::{Arch, Mode as UcMode, Prot};
 use unicorn_engine::{RegisterARM, Unicorn};
@@ -60,7 +62,13 @@ pub struct Script {
     pub silent_from: Option<f64>,
     /// Plant time, s, at which SetGain 255 is sent (a test-hang image hangs).
     pub hang_at: Option<f64>,
+    /// Plant time, s, at which SetGain 254 is sent (a test-hang image panics).
+    pub panic_at: Option<f64>,
 }
+
+/// The servo's neutral pulse, µs (the image's spherebot_app::NEUTRAL,
+/// 3 000 half-µs): with the motor at zero duty, the outputs are safe.
+pub const NEUTRAL_US: f64 = 1500.0;
 
 /// One telemetry frame with the plant time its last byte left the UART.
 #[derive(Clone, Debug)]
@@ -111,6 +119,9 @@ pub struct Run {
     pub instructions: u64,
     /// The plant closed its loop (the run LED rose).
     pub started: bool,
+    /// Plant time and whether the outputs were safe (the motor at zero
+    /// duty, the servo at neutral or limp) at each change of that.
+    pub safe_changes: Vec<(f64, bool)>,
 }
 
 /// The CPU's view of the world: the peripherals, and the emulation's flags.
@@ -126,9 +137,10 @@ struct Cpu {
     /// A stop asked for (by a peripheral), made at the next instruction
     /// outside an IT block.
     want_stop: bool,
-    /// The end of the IT block being executed (a stop inside one would
-    /// lose its condition state on resuming).
-    it_end: u64,
+    /// The IT instruction and the end of its block, the one being
+    /// executed (a stop inside one would lose its condition state on
+    /// resuming); (0, 0) outside one.
+    it_block: (u64, u64),
 }
 
 /// EasyDMA's reads of RAM through unicorn.
@@ -172,7 +184,7 @@ fn machine<'a>(image: &Image) -> Result<Unicorn<'a, Cpu>, String> {
         instructions: 0,
         stop_at: 0,
         want_stop: false,
-        it_end: 0,
+        it_block: (0, 0),
     };
     let mut uc = Unicorn::new_with_data(Arch::ARM, UcMode::THUMB | UcMode::MCLASS, cpu)
         .map_err(|x| e("open", x))?;
@@ -224,13 +236,17 @@ fn machine<'a>(image: &Image) -> Result<Unicorn<'a, Cpu>, String> {
             c.p.now += 1;
             if let Some(&end) = it_end.get((addr / 2) as usize) {
                 if end != 0 {
-                    c.it_end = u64::from(end);
+                    c.it_block = (addr, u64::from(end));
                     return;
                 }
             }
-            if addr < c.it_end {
+            // Inside the block: after its IT and before its end (a stale
+            // block's end must not hold off a stop at a lower address, such
+            // as the panic handler's loop).
+            if addr > c.it_block.0 && addr < c.it_block.1 {
                 return;
             }
+            c.it_block = (0, 0);
             if c.p.now >= c.stop_at || std::mem::take(&mut c.want_stop) {
                 let _ = uc.emu_stop();
             } else if addr == c.idle {
@@ -288,141 +304,296 @@ fn reset_cpu(uc: &mut Unicorn<'_, Cpu>) -> Result<(), String> {
     Ok(())
 }
 
-/// The plant and its actuators' models.
-struct World {
-    scenario: Scenario,
-    plant: Plant<f64>,
-    x: State<f64>,
-    still: State<f64>,
+/// The image on the emulated board, as the run loop's [`ImageInLoop`]: the
+/// CPU and its peripherals, the PC's session and what the bench records.
+struct Board<'a> {
+    uc: Unicorn<'a, Cpu>,
+    image: Image,
+    script: Script,
+    /// The scenario's setpoint schedules, sent over the link as they change.
+    reference: [spherebot_sim::disturbance::Schedule; 2],
+    hardware: spherebot_core::hardware::HardwareParams<f64>,
     imu: Imu,
-    servo: Servo,
-    motor: DcMotor,
     counts_per_rad: f64,
+    step_cycles: u64,
     /// The servo horn of the current 20 ms frame; None when no pulse.
     horn: Option<f64>,
     frame_index: u64,
-    last_torque: [f64; 2],
-    /// Steps taken; the plant's t = k·step.
-    k: u64,
     /// The cycle of the plant's t = 0 (the closing period's burst).
     origin: Option<u64>,
-    diverged: Option<Divergence>,
-    acc: spherebot_sim::metrics::Accumulator,
-    rows: Vec<Row>,
-    every: u64,
     latest: Option<Telemetry>,
+    session: Session,
+    queue: VecDeque<Command>,
+    sent_setpoint: Option<[f64; 2]>,
+    decoder: Decoder<Telemetry, TELEMETRY_FRAME>,
+    tx_seen: usize,
+    telemetry: Vec<Received>,
+    awake: Vec<Awake>,
+    awake_rise: Option<(u64, u64)>,
+    read_to_pwm: Vec<u64>,
+    last_burst: Option<u64>,
+    pwm_seen: usize,
+    resets: Vec<u64>,
+    led: bool,
+    last_pc_ms: u64,
+    rx_free_at: u64,
+    hang_sent: bool,
+    panic_sent: bool,
+    safe: Option<bool>,
+    safe_changes: Vec<(f64, bool)>,
+    debug: bool,
 }
 
-impl World {
-    fn xi(&self, t: f64) -> [f64; 2] {
-        let s = &self.scenario;
-        disturbance::total(&s.eccentric_torque, &s.rolling_friction, &s.pulses, t)
+impl Board<'_> {
+    /// Plant time at cycle `c`, s (far negative before the loop closed).
+    fn plant_t(&self, c: u64) -> f64 {
+        match self.origin {
+            Some(o) => (c as f64 - o as f64) / CLOCK_HZ as f64,
+            None => c as f64 / CLOCK_HZ as f64 - 1e9,
+        }
     }
 
-    /// The encoder's count from the plant (or the still pose).
-    fn count(&self) -> i64 {
-        let x = if self.origin.is_some() {
-            &self.x
-        } else {
-            &self.still
-        };
-        ((joints(x)[0] + x[4]) * self.counts_per_rad).round() as i64
+    /// One slice of the CPU up to cycle `stop` (or the idle call, or a
+    /// burst), then the peripherals, the probes, the telemetry and the PC.
+    fn slice(&mut self, stop: u64, probe: &mut dyn Probe) -> Result<(), String> {
+        let now = self.uc.get_data().p.now;
+        self.uc.get_data_mut().stop_at = stop.max(now + 1);
+        let pc = self
+            .uc
+            .reg_read(RegisterARM::PC)
+            .map_err(|x| format!("{x:?}"))?;
+        if let Err(x) = self.uc.emu_start(pc | 1, 0, 0, 0) {
+            return Err(format!("the image crashed at pc 0x{pc:08X}: {x:?}"));
+        }
+        // A burst started: the MPU6050's words from the plant's truth now.
+        if std::mem::take(&mut self.uc.get_data_mut().p.burst_pending) {
+            let s = probe.signals();
+            let words = self.imu.read_ideal(s.specific_force, s.gyro);
+            let at = self.uc.get_data().p.now;
+            self.uc.get_data_mut().p.mpu.set_words(&words);
+            self.last_burst = Some(at);
+        }
+        // Idle: skip to the next event or the slice's end.
+        if std::mem::take(&mut self.uc.get_data_mut().idle_hit) {
+            let c = self.uc.get_data_mut();
+            c.resume_idle = true;
+            let now = c.p.now;
+            c.p.now = c.p.next_event().map_or(stop, |e| e.min(stop)).max(now);
+        }
+        self.uc.get_data_mut().p.settle();
+        let now = self.uc.get_data().p.now;
+        // The watchdog.
+        let p = &self.uc.get_data().p;
+        if let Some(to) = p.wdt_timeout() {
+            if now > p.wdt_reloaded + to {
+                self.resets.push(now);
+                self.uc.get_data_mut().p.reset(true);
+                self.uc.get_data_mut().resume_idle = false;
+                for (a, d) in &self.image.segments {
+                    self.uc.mem_write(*a, d).map_err(|x| format!("{x:?}"))?;
+                }
+                reset_cpu(&mut self.uc)?;
+                let _ = self.uc.reg_write(RegisterARM::PRIMASK, 0);
+            }
+        }
+        // The probes: the run LED (P0.13) and awake (P1.08).
+        let p = &self.uc.get_data().p;
+        let instr = self.uc.get_data().instructions;
+        match (self.awake_rise, p.pin(1, 8)) {
+            (None, true) => self.awake_rise = Some((now, instr)),
+            (Some((at, i0)), false) => {
+                if self.origin.is_some() {
+                    self.awake.push(Awake {
+                        at,
+                        instructions: instr - i0,
+                    });
+                }
+                self.awake_rise = None;
+            }
+            _ => {}
+        }
+        let led_now = p.pin(0, 13);
+        if led_now && !self.led && self.origin.is_none() {
+            self.origin = Some(self.last_burst.unwrap_or(now));
+        }
+        self.led = led_now;
+        // Read to PWM: the first PWM write after each burst.
+        let writes = &self.uc.get_data().p.pwm_writes;
+        if let (Some(b), true) = (self.last_burst, writes.len() > self.pwm_seen) {
+            if let Some(&(c, _)) = writes[self.pwm_seen..].iter().find(|(c, _)| *c >= b) {
+                if self.origin.is_some() && self.led {
+                    self.read_to_pwm.push(c - b);
+                }
+                self.last_burst = None;
+            }
+        }
+        self.pwm_seen = writes.len();
+        // The encoder on the motor's angle α.
+        let count = (probe.joints().motor * self.counts_per_rad).round() as i64;
+        self.uc.get_data_mut().p.encoder_count = count;
+        // Telemetry out.
+        let n = self.uc.get_data().p.tx_bytes.len();
+        for i in self.tx_seen..n {
+            let (c, b) = self.uc.get_data().p.tx_bytes[i];
+            self.decoder.push(b);
+            while let Some(f) = self.decoder.next_message() {
+                self.session.received(&f, c * 1000 / CLOCK_HZ);
+                self.latest = Some(f);
+                self.telemetry.push(Received {
+                    t: self.plant_t(c),
+                    frame: f,
+                });
+            }
+        }
+        self.tx_seen = n;
+        self.pc(now);
+        Ok(())
     }
 
-    /// One RK4 step with the PWMs' outputs.
-    fn step(&mut self, p: &Periph, step_cycles: u64) {
-        let s = &self.scenario;
-        let h = s.step;
-        let t = self.k as f64 * h;
-        let now = self.origin.unwrap() + self.k * step_cycles;
-        // The servo takes the pulse at each frame's start.
+    /// The PC, every ms: the scenario's setpoint as it changes, the script.
+    fn pc(&mut self, now: u64) {
+        let ms = now * 1000 / CLOCK_HZ;
+        if self.debug && ms / 100 != self.last_pc_ms / 100 {
+            eprintln!(
+                "t {ms} ms, {} instructions, pc 0x{:08X}, frames {}, latest {:?}",
+                self.uc.get_data().instructions,
+                self.uc.reg_read(RegisterARM::PC).unwrap_or(0),
+                self.telemetry.len(),
+                self.latest.map(|f| (f.mode, f.faults))
+            );
+        }
+        if ms == self.last_pc_ms {
+            return;
+        }
+        self.last_pc_ms = ms;
+        let started = self.origin.is_some();
+        let t = if started { self.plant_t(now) } else { 0.0 };
+        let sp = [self.reference[0].at(t), self.reference[1].at(t)];
+        if self.sent_setpoint != Some(sp) {
+            self.sent_setpoint = Some(sp);
+            self.queue.push_back(Command::Setpoint(Setpoint {
+                lean: sp[0] as f32,
+                velocity: sp[1] as f32,
+            }));
+        }
+        for (at, index) in [(self.script.hang_at, 255), (self.script.panic_at, 254)] {
+            if let Some(at) = at {
+                let sent = if index == 255 {
+                    &mut self.hang_sent
+                } else {
+                    &mut self.panic_sent
+                };
+                if started && t >= at && !*sent {
+                    *sent = true;
+                    self.queue.push_back(Command::SetGain { index, value: 0.0 });
+                }
+            }
+        }
+        let silent = self.script.silent_from.is_some_and(|s| started && t >= s);
+        self.uc.get_data_mut().p.mpu.present = !self
+            .script
+            .nack
+            .is_some_and(|(a, b)| started && t >= a && t < b);
+        if silent {
+            return;
+        }
+        match self.session.poll(ms, self.queue.front()) {
+            Poll::Send { command, queued } => {
+                if queued {
+                    self.queue.pop_front();
+                }
+                let mut buf = [0u8; 32];
+                if let Ok(n) = command.encode(&mut buf) {
+                    let p = &mut self.uc.get_data_mut().p;
+                    let mut at = self.rx_free_at.max(now);
+                    for &b in &buf[..n] {
+                        at += UART_BYTE;
+                        p.rx_line.push_back((at, b));
+                    }
+                    self.rx_free_at = at;
+                }
+            }
+            Poll::Refused(_) => {
+                self.queue.pop_front();
+            }
+            _ => {}
+        }
+    }
+}
+
+impl ImageInLoop for Board<'_> {
+    fn switch_on(&mut self, probe: &mut dyn Probe) -> Result<(), String> {
+        while self.origin.is_none() {
+            let now = self.uc.get_data().p.now;
+            if now as f64 / CLOCK_HZ as f64 > START_TIMEOUT {
+                let last = self.latest;
+                return Err(format!(
+                    "the image did not close the loop within {START_TIMEOUT} s of power-on (frames: {}, last mode {:?}, faults: {})",
+                    self.telemetry.len(),
+                    last.map(|f| f.mode),
+                    last.map_or("none".into(), |f| {
+                        let names: Vec<_> = spherebot_link::fault_names(f.faults).collect();
+                        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                    })
+                ));
+            }
+            self.slice((now / self.step_cycles + 1) * self.step_cycles, probe)?;
+        }
+        Ok(())
+    }
+
+    fn run_to(&mut self, t: f64, probe: &mut dyn Probe) -> Result<Drive, String> {
+        let origin = self.origin.expect("switched on");
+        let until = origin + (t * CLOCK_HZ as f64).round() as u64;
+        // The encoder on the motor's angle α at the step's start.
+        self.uc.get_data_mut().p.encoder_count =
+            (probe.joints().motor * self.counts_per_rad).round() as i64;
+        while self.uc.get_data().p.now < until {
+            self.slice(until, probe)?;
+        }
+        // The servo takes the pulse at each frame's start (the step's start).
+        let p = &self.uc.get_data().p;
+        let at = origin + (probe.t() * CLOCK_HZ as f64).round() as u64;
         let servo_pwm = &p.pwm[0];
         let frame = servo_pwm.period_cycles().max(1);
-        let index = now.saturating_sub(servo_pwm.started_at) / frame;
+        let index = at.saturating_sub(servo_pwm.started_at) / frame;
         if index != self.frame_index || self.horn.is_none() {
             self.frame_index = index;
-            let hw = s.onboard.hardware.unwrap();
+            let s = &self.hardware.servo;
             self.horn = servo_pwm
                 .pulse_us()
-                .map(|us| (us - hw.servo.centre_pulse) / hw.servo.pulse_per_radian);
+                .map(|us| (us - s.centre_pulse) / s.pulse_per_radian);
         }
-        let [_, pitch_rate, beta, beta_rate] = joints(&self.x);
         let sign = if p.pin(0, 21) { -1.0 } else { 1.0 };
         let duty = sign * p.pwm[1].duty();
-        let torque = [
-            self.horn
-                .map_or(0.0, |hz| self.servo.pendulum_torque(hz, beta, beta_rate)),
-            self.motor.torque(duty, pitch_rate + self.x[5]),
-        ];
-        self.last_torque = torque;
-        let d = self.xi(t);
-        let terms = self.plant.terms(&self.x);
-        let true_reference = [
-            terms.balance.equilibrium_angle(d[0]).0,
-            terms.velocity.equilibrium_angle(d[1]).0,
-        ];
-        let (estimate, reference, bits, setpoint) = match &self.latest {
-            Some(f) => (
-                f.estimate.map(f64::from),
-                f.reference.map(f64::from),
-                f.faults,
-                [f64::from(f.setpoint.lean), f64::from(f.setpoint.velocity)],
-            ),
-            None => ([0.0; 2], [0.0; 2], 0, [0.0; 2]),
-        };
-        let row = Row {
-            t,
-            x: self.x,
-            torque,
-            disturbance: d,
-            setpoint: [s.reference_lean.at(t), s.reference_velocity.at(t)],
-            estimate,
-            pendulum_reference: reference,
-            true_reference,
-            faults: Faults {
-                asin_clamp: [bits & faults::ASIN_CLAMP != 0; 2],
-                non_finite_input: bits & faults::CONTROLLER_HELD != 0,
-                non_finite_output: false,
-            },
-            pose: None,
-            guidance: None,
-        };
-        let _ = setpoint;
-        self.acc.push(&row);
-        if self.k.is_multiple_of(self.every) {
-            self.rows.push(row);
+        let safe = duty == 0.0 && servo_pwm.pulse_us().is_none_or(|us| us == NEUTRAL_US);
+        if self.safe != Some(safe) {
+            self.safe = Some(safe);
+            self.safe_changes.push((probe.t(), safe));
         }
-        let k1 = self.plant.derivative_from(&terms, &self.x, torque, d);
-        let plant = &self.plant;
-        let x = rk4_step_from(t, &self.x, h, k1, |t, x| {
-            plant.derivative(
-                x,
-                torque,
-                disturbance::total(&s.eccentric_torque, &s.rolling_friction, &s.pulses, t),
-            )
-        });
-        self.x = x;
-        self.k += 1;
-        if let Some(cause) = bad_state(&self.x) {
-            self.diverged = Some(Divergence { t: t + h, cause });
-        }
+        Ok(Drive::Actuators {
+            horn: self.horn,
+            duty,
+        })
     }
 
-    /// The burst's words from the truth (the still pose before the loop closes).
-    fn sample(&mut self) -> [i16; 7] {
-        if self.origin.is_some() {
-            let t = self.k as f64 * self.scenario.step;
-            let d = self.xi(t);
-            let xdot = self.plant.derivative(&self.x, self.last_torque, d);
-            self.imu.read(&self.x, &xdot)
-        } else {
-            self.imu.read(&self.still, &[0.0; 8])
-        }
+    fn columns(&self) -> Option<Columns> {
+        self.latest.map(|f| Columns {
+            estimate: f.estimate.map(f64::from),
+            pendulum_reference: f.reference.map(f64::from),
+            faults: Faults {
+                asin_clamp: [f.faults & faults::ASIN_CLAMP != 0; 2],
+                non_finite_input: f.faults & faults::CONTROLLER_HELD != 0,
+                non_finite_output: false,
+            },
+        })
     }
 }
 
-/// Runs `scenario` (the decoupled plant; `[hardware]` and `[estimation]`
-/// required: the image runs the on-board chain) with the image at `elf`.
+/// Runs `scenario` on its plant (`[plant] kind`, decoupled or 3D; the
+/// host runner's, spherebot_sim::run::simulate_image) with the image at
+/// `elf` in the controller's place; `[hardware]` and `[estimation]`
+/// required: the image runs the on-board chain.
 pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Result<Run, String> {
     let image = Image::load(elf)?;
     let (Some(hw), Some(est)) = (scenario.onboard.hardware, scenario.onboard.estimation) else {
@@ -438,276 +609,76 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
             scenario.step
         ));
     }
-    let mut still = scenario.initial;
-    for i in [1, 3, 5, 7] {
-        still[i] = 0.0;
-    }
-    let mut w = World {
-        scenario: scenario.clone(),
-        plant: Plant::new(scenario.robot),
-        x: scenario.initial,
-        still,
-        imu: Imu::new(est.imu, scenario.robot.gravity, scenario.robot.shell_radius),
-        servo: Servo::new(&hw),
-        motor: DcMotor::new(&hw),
-        counts_per_rad: hw.motor.counts_per_revolution / std::f64::consts::TAU,
-        horn: None,
-        frame_index: 0,
-        last_torque: [0.0; 2],
-        k: 0,
-        origin: None,
-        diverged: None,
-        acc: accumulator_for(scenario),
-        rows: Vec::new(),
-        every: (scenario.output_period / scenario.step).round().max(1.0) as u64,
-        latest: None,
-    };
-    let total_steps = (scenario.duration / scenario.step).round() as u64;
     let mut uc = machine(&image)?;
     uc.get_data_mut().p.reset(false);
-    uc.get_data_mut().p.encoder_count = w.count();
-    // Paint RAM as the image would not (the bench reads the stack's depth
-    // from the image's own painting; RAM starts zero here).
-    let mut session = Session::new();
-    let mut queue: VecDeque<Command> = VecDeque::new();
+    let mut queue = VecDeque::new();
     queue.push_back(Command::Start);
-    let mut sent_setpoint: Option<[f64; 2]> = None;
-    let mut decoder = Decoder::<Telemetry, TELEMETRY_FRAME>::new();
-    let mut tx_seen = 0usize;
-    let mut telemetry = Vec::new();
-    let mut awake = Vec::new();
-    let mut awake_rise: Option<(u64, u64)> = None;
-    let mut read_to_pwm = Vec::new();
-    let mut last_burst: Option<u64> = None;
-    let mut pwm_seen = 0usize;
-    let mut resets = Vec::new();
-    let mut led = false;
-    let mut last_pc_ms = u64::MAX;
-    let mut rx_free_at = 0u64;
-    let mut hang_sent = false;
-    let debug = std::env::var_os("SITL_NRF_DEBUG").is_some();
-    loop {
-        // Run the CPU until the next plant step (or the idle call, or a burst).
-        let now = uc.get_data().p.now;
-        let next_step = match w.origin {
-            Some(o) => o + (w.k + 1) * step_cycles,
-            None => (now / step_cycles + 1) * step_cycles,
-        };
-        uc.get_data_mut().stop_at = if std::env::var_os("SITL_NRF_BIG").is_some() {
-            now + 6_400_000
-        } else {
-            next_step.max(now + 1)
-        };
-        let pc = uc.reg_read(RegisterARM::PC).map_err(|x| format!("{x:?}"))?;
-        if let Err(x) = uc.emu_start(pc | 1, 0, 0, 0) {
-            if debug {
-                eprintln!(
-                    "crash at {} cycles, {} resets, sp 0x{:08X}",
-                    uc.get_data().p.now,
-                    resets.len(),
-                    uc.reg_read(RegisterARM::SP).unwrap_or(0)
-                );
-            }
-            return Err(format!("the image crashed at pc 0x{pc:08X}: {x:?}"));
-        }
-        // A burst started: the MPU6050's words now.
-        if std::mem::take(&mut uc.get_data_mut().p.burst_pending) {
-            let words = w.sample();
-            let at = uc.get_data().p.now;
-            uc.get_data_mut().p.mpu.set_words(&words);
-            last_burst = Some(at);
-        }
-        // Idle: skip to the next event or plant step.
-        if std::mem::take(&mut uc.get_data_mut().idle_hit) {
-            let c = uc.get_data_mut();
-            c.resume_idle = true;
-            let now = c.p.now;
-            let to =
-                c.p.next_event()
-                    .map_or(next_step, |e| e.min(next_step))
-                    .max(now);
-            c.p.now = to;
-        }
-        {
-            let c = uc.get_data_mut();
-            c.p.settle();
-        }
-        let now = uc.get_data().p.now;
-        // The watchdog.
-        let p = &uc.get_data().p;
-        if let Some(to) = p.wdt_timeout() {
-            if now > p.wdt_reloaded + to {
-                resets.push(now);
-                uc.get_data_mut().p.reset(true);
-                uc.get_data_mut().resume_idle = false;
-                for (a, d) in &image.segments {
-                    uc.mem_write(*a, d).map_err(|x| format!("{x:?}"))?;
-                }
-                reset_cpu(&mut uc)?;
-                let _ = uc.reg_write(RegisterARM::PRIMASK, 0);
-            }
-        }
-        // The probes: the run LED (P0.13) and awake (P1.08).
-        let p = &uc.get_data().p;
-        let instr = uc.get_data().instructions;
-        let awake_now = p.pin(1, 8);
-        match (awake_rise, awake_now) {
-            (None, true) => awake_rise = Some((now, instr)),
-            (Some((at, i0)), false) => {
-                if w.origin.is_some() {
-                    awake.push(Awake {
-                        at,
-                        instructions: instr - i0,
-                    });
-                }
-                awake_rise = None;
-            }
-            _ => {}
-        }
-        let led_now = p.pin(0, 13);
-        if led_now && !led && w.origin.is_none() {
-            w.origin = Some(last_burst.unwrap_or(now));
-        }
-        led = led_now;
-        // Read to PWM: the first PWM write after each burst.
-        let writes = &uc.get_data().p.pwm_writes;
-        if let (Some(b), true) = (last_burst, writes.len() > pwm_seen) {
-            if let Some(&(c, _)) = writes[pwm_seen..].iter().find(|(c, _)| *c >= b) {
-                if w.origin.is_some() && led {
-                    read_to_pwm.push(c - b);
-                }
-                last_burst = None;
-            }
-        }
-        pwm_seen = writes.len();
-        // The plant.
-        if let Some(o) = w.origin {
-            while o + (w.k + 1) * step_cycles <= now && w.k < total_steps && w.diverged.is_none() {
-                let p = std::mem::take(&mut uc.get_data_mut().p);
-                w.step(&p, step_cycles);
-                uc.get_data_mut().p = p;
-            }
-        }
-        uc.get_data_mut().p.encoder_count = w.count();
-        let plant_t = |c: u64| match w.origin {
-            Some(o) => (c as f64 - o as f64) / CLOCK_HZ as f64,
-            None => c as f64 / CLOCK_HZ as f64 - 1e9,
-        };
-        // Telemetry out.
-        let p = &uc.get_data().p;
-        for &(c, b) in &p.tx_bytes[tx_seen..] {
-            decoder.push(b);
-            while let Some(f) = decoder.next_message() {
-                session.received(&f, c * 1000 / CLOCK_HZ);
-                w.latest = Some(f);
-                telemetry.push(Received {
-                    t: plant_t(c),
-                    frame: f,
-                });
-            }
-        }
-        tx_seen = p.tx_bytes.len();
-        // The PC, every ms: the scenario's setpoint as it changes, the script.
-        let ms = now * 1000 / CLOCK_HZ;
-        if debug && (ms / 100 != last_pc_ms / 100 || std::env::var_os("SITL_NRF_TRACE").is_some()) {
-            eprintln!(
-                "t {ms} ms, {} instructions, pc 0x{:08X}, frames {}, latest {:?}",
-                uc.get_data().instructions,
-                uc.reg_read(RegisterARM::PC).unwrap_or(0),
-                telemetry.len(),
-                w.latest.map(|f| (f.mode, f.faults))
-            );
-        }
-        if ms != last_pc_ms {
-            last_pc_ms = ms;
-            let t = if w.origin.is_some() {
-                plant_t(now)
-            } else {
-                0.0
-            };
-            let sp = [
-                scenario.reference_lean.at(t),
-                scenario.reference_velocity.at(t),
-            ];
-            if sent_setpoint != Some(sp) {
-                sent_setpoint = Some(sp);
-                queue.push_back(Command::Setpoint(Setpoint {
-                    lean: sp[0] as f32,
-                    velocity: sp[1] as f32,
-                }));
-            }
-            if let Some(h) = script.hang_at {
-                if w.origin.is_some() && t >= h && !hang_sent {
-                    hang_sent = true;
-                    queue.push_back(Command::SetGain {
-                        index: 255,
-                        value: 0.0,
-                    });
-                }
-            }
-            let silent = script
-                .silent_from
-                .is_some_and(|s| w.origin.is_some() && t >= s);
-            uc.get_data_mut().p.mpu.present = !script
-                .nack
-                .is_some_and(|(a, b)| w.origin.is_some() && t >= a && t < b);
-            if !silent {
-                match session.poll(ms, queue.front()) {
-                    Poll::Send { command, queued } => {
-                        if queued {
-                            queue.pop_front();
-                        }
-                        let mut buf = [0u8; 32];
-                        if let Ok(n) = command.encode(&mut buf) {
-                            let p = &mut uc.get_data_mut().p;
-                            let mut at = rx_free_at.max(now);
-                            for &b in &buf[..n] {
-                                at += UART_BYTE;
-                                p.rx_line.push_back((at, b));
-                            }
-                            rx_free_at = at;
-                        }
-                    }
-                    Poll::Refused(_) => {
-                        queue.pop_front();
-                    }
-                    _ => {}
-                }
-            }
-        }
-        if w.k >= total_steps || w.diverged.is_some() {
-            break;
-        }
-        if w.origin.is_none() && now as f64 / CLOCK_HZ as f64 > START_TIMEOUT {
-            break;
-        }
-    }
-    let cpu = uc.get_data();
+    let mut board = Board {
+        uc,
+        script: script.clone(),
+        reference: [
+            scenario.reference_lean.clone(),
+            scenario.reference_velocity.clone(),
+        ],
+        hardware: hw,
+        imu: Imu::new(est.imu, scenario.robot.gravity, scenario.robot.shell_radius),
+        counts_per_rad: hw.motor.counts_per_revolution / std::f64::consts::TAU,
+        step_cycles,
+        horn: None,
+        frame_index: 0,
+        origin: None,
+        latest: None,
+        session: Session::new(),
+        queue,
+        sent_setpoint: None,
+        decoder: Decoder::new(),
+        tx_seen: 0,
+        telemetry: Vec::new(),
+        awake: Vec::new(),
+        awake_rise: None,
+        read_to_pwm: Vec::new(),
+        last_burst: None,
+        pwm_seen: 0,
+        resets: Vec::new(),
+        led: false,
+        last_pc_ms: u64::MAX,
+        rx_free_at: 0,
+        hang_sent: false,
+        panic_sent: false,
+        safe: None,
+        safe_changes: Vec::new(),
+        debug: std::env::var_os("SITL_NRF_DEBUG").is_some(),
+        image,
+    };
+    let mut rows = KeptRows::all();
+    let result = run_image_scenario(scenario, &mut board, &mut rows).map_err(|e| e.to_string())?;
     // The deepest stack: the lowest painted byte that changed.
-    let from = image.heap_start;
+    let from = board.image.heap_start;
     let top = RAM.0 + RAM.1;
-    let ram = uc
+    let ram = board
+        .uc
         .mem_read_as_vec(from, (top - from) as usize)
         .map_err(|x| format!("{x:?}"))?;
     let untouched = ram.iter().take_while(|&&b| b == PAINT).count() as u64;
     let stack = top - from - untouched;
-    let metrics = w.acc.finish(0, 0, w.diverged.as_ref());
+    let cpu = board.uc.get_data();
     Ok(Run {
-        identity: image.identity.clone(),
-        metrics,
-        rows: w.rows,
-        telemetry,
-        awake,
-        read_to_pwm,
-        flash: image.flash,
-        static_ram: image.static_ram,
+        identity: board.image.identity.clone(),
+        metrics: result.metrics,
+        rows: rows.into_rows(),
+        telemetry: board.telemetry,
+        awake: board.awake,
+        read_to_pwm: board.read_to_pwm,
+        flash: board.image.flash,
+        static_ram: board.image.static_ram,
         stack,
-        resets,
+        resets: board.resets,
         unmodelled: cpu.p.unmodelled.clone(),
         link_errors: u64::from(cpu.p.rx_lost)
-            + u64::from(decoder.stats().crc_errors)
-            + u64::from(decoder.stats().dropped_bytes),
+            + u64::from(board.decoder.stats().crc_errors)
+            + u64::from(board.decoder.stats().dropped_bytes),
         instructions: cpu.instructions,
-        started: w.origin.is_some(),
+        started: board.origin.is_some(),
+        safe_changes: board.safe_changes,
     })
 }

@@ -1,16 +1,34 @@
-//! `spherebot-sitl-nrf --firmware ELF --scenario TOML [--out DIR]`: runs
-//! the scenario with the Nano 33 BLE image in the loop; prints one summary
-//! line and writes DIR/metrics.json and DIR/timing.json. Exit 0 on a run
-//! that closed the loop, 2 on divergence, 1 on any error (one line).
+//! `spherebot-sitl-nrf --scenario FILE --firmware ELF [--out DIR] [--mcap]`:
+//! runs the scenario (decoupled or 3D plant) with the Nano 33 BLE image in
+//! the controller's place; prints one summary line and writes, as
+//! `spherebot-sitl` does, DIR/trajectory.csv and DIR/metrics.json (those
+//! of `spherebot simulate`, with the image's SHA-256 and features),
+//! DIR/timing.json, and with --mcap DIR/run.mcap. The scenario's
+//! `[controller]` kind, gains, delay compensation and `control_period`
+//! are the image's (one that names others is refused before the image
+//! runs). Exit 0 on a run that closed the loop, 2 on divergence, 1 on any
+//! error (one line).
 
+use spherebot_sim::error::one_line;
+use spherebot_sim::files::{commit_all, stage_json, OutputDir, Staged};
+use spherebot_sim::output::write_trajectory_csv;
+use spherebot_sim::report::{MetricsReport, Provenance};
+use spherebot_sim::run::Identity;
 use spherebot_sim::scenario::Scenario;
 use spherebot_sitl_nrf::bench::{run, Script};
+use spherebot_sitl_nrf::elf::Image;
 use std::path::PathBuf;
 
+const USAGE: &str = "--scenario FILE --firmware ELF [--out DIR] [--mcap]";
+
 fn main() {
-    if let Err(e) = real_main() {
-        eprintln!("error: {e}");
-        std::process::exit(1);
+    match real_main() {
+        Ok(false) => {}
+        Ok(true) => std::process::exit(2),
+        Err(e) => {
+            eprintln!("error: {}", one_line(&e));
+            std::process::exit(1);
+        }
     }
 }
 
@@ -23,49 +41,69 @@ fn stats(v: &mut [u64]) -> (u64, u64, u64) {
     }
 }
 
-fn real_main() -> Result<(), String> {
+/// The run; `Ok(true)` when it diverged.
+fn real_main() -> Result<bool, String> {
     let mut args = std::env::args().skip(1);
-    let (mut elf, mut scenario, mut out) = (None, None, PathBuf::from("out/sitl-nrf"));
+    let (mut elf, mut scenario_path, mut out, mut mcap) = (None, None, None, false);
     while let Some(a) = args.next() {
-        let mut value = || args.next().ok_or(format!("{a} needs a value"));
+        let mut value = || args.next().ok_or(format!("{a} needs a value ({USAGE})"));
         match a.as_str() {
             "--firmware" => elf = Some(PathBuf::from(value()?)),
-            "--scenario" => scenario = Some(PathBuf::from(value()?)),
-            "--out" => out = PathBuf::from(value()?),
-            _ => {
-                return Err(format!(
-                    "unknown argument {a} (--firmware ELF --scenario TOML [--out DIR])"
-                ))
+            "--scenario" => scenario_path = Some(PathBuf::from(value()?)),
+            "--out" => out = Some(PathBuf::from(value()?)),
+            "--mcap" => mcap = true,
+            "--help" | "-h" => {
+                println!("spherebot-sitl-nrf {USAGE}");
+                return Ok(false);
             }
+            _ => return Err(format!("unknown argument {a} ({USAGE})")),
         }
     }
-    let elf = elf.ok_or("--firmware ELF is required")?;
-    let scenario = scenario.ok_or("--scenario TOML is required")?;
-    let s = Scenario::from_file(&scenario).map_err(|e| e.to_string())?;
+    let elf = elf.ok_or(format!("--firmware ELF is required ({USAGE})"))?;
+    let scenario_path = scenario_path.ok_or(format!("--scenario FILE is required ({USAGE})"))?;
+    let mut s = Scenario::from_file(&scenario_path).map_err(|e| e.to_string())?;
+    // The image's controller, gains and rate; a scenario naming others is
+    // refused here, before the image runs.
+    let bytes = std::fs::read(&elf).map_err(|e| format!("{}: {e}", elf.display()))?;
+    let image = Image::load(&elf)?;
+    let identity = Identity::of_image(&image.identity, &bytes)
+        .map_err(|e| format!("{}: {e}", elf.display()))?;
+    let source = std::fs::read_to_string(&scenario_path)
+        .map_err(|e| format!("{}: {e}", scenario_path.display()))?;
+    identity
+        .apply(&mut s, &source)
+        .map_err(|e| format!("{}: {e}", scenario_path.display()))?;
+    // Locked before the run: a second run into the same folder is refused now.
+    let dir = out.unwrap_or_else(|| PathBuf::from("out/sitl").join(&s.name));
+    let out = OutputDir::lock(&dir, "spherebot-sitl-nrf")?;
     let r = run(&elf, &s, &Script::default())?;
-    if !r.started {
-        let last = r.telemetry.last().map(|f| f.frame);
-        return Err(format!(
-            "the image did not close the loop (frames: {}, last mode {:?}, faults: {})",
-            r.telemetry.len(),
-            last.map(|f| f.mode),
-            last.map_or("none".into(), |f| spherebot_link::fault_names(f.faults)
-                .collect::<Vec<_>>()
-                .join(", "))
-        ));
-    }
     let mut awake: Vec<u64> = r.awake.iter().map(|a| a.instructions).collect();
     let mut delay = r.read_to_pwm.clone();
     let (a0, a1, a2) = stats(&mut awake);
     let (d0, d1, d2) = stats(&mut delay);
     let overruns = r.telemetry.last().map_or(0, |f| f.frame.overruns);
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let m = serde_json::to_value(&r.metrics).map_err(|e| e.to_string())?;
-    std::fs::write(
-        out.join("metrics.json"),
-        serde_json::to_string_pretty(&m).unwrap(),
-    )
-    .map_err(|e| e.to_string())?;
+    // Staged under temporary names, renamed into place together.
+    let path = out.join("trajectory.csv");
+    let mut trajectory = Staged::create(&path)?;
+    write_trajectory_csv(&r.rows, s.output_period, trajectory.writer())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let provenance = Provenance::of_file(&s, &scenario_path, s.sensor.seed);
+    let mut metrics = serde_json::to_value(MetricsReport::new(provenance, &r.metrics))
+        .map_err(|e| format!("metrics.json: {e}"))?;
+    if let Some(m) = metrics.as_object_mut() {
+        m.insert(
+            "firmware".into(),
+            serde_json::json!({
+                "sha256": identity.sha256,
+                "features": identity.features,
+                "controller": identity.controller.name(),
+                "preset": identity.preset.name(),
+                "period": identity.period,
+                "identity": r.identity,
+            }),
+        );
+    }
+    let metrics = stage_json(&metrics, &out.join("metrics.json"))?;
     let timing = serde_json::json!({
         "identity": r.identity,
         "flash_bytes": r.flash,
@@ -78,19 +116,28 @@ fn real_main() -> Result<(), String> {
         "watchdog_resets": r.resets.len(),
         "unmodelled_addresses": r.unmodelled,
     });
-    std::fs::write(
-        out.join("timing.json"),
-        serde_json::to_string_pretty(&timing).unwrap(),
-    )
-    .map_err(|e| e.to_string())?;
-    let us = |c: u64| c as f64 / 64.0;
-    println!(
-        "sitl-nrf: {}: flash {} B, static RAM {} B + stack {} B; awake per period {a0}/{a1}/{a2} instructions (min/median/max, {:.0}/{:.0}/{:.0} µs at CPI 1); read→PWM {:.0}/{:.0}/{:.0} µs; overruns {overruns}; x1(end) {:.4} rad, max |e6| after 6 s {:?}",
-        r.identity, r.flash, r.static_ram, r.stack, us(a0), us(a1), us(a2), us(d0), us(d1), us(d2),
-        r.metrics.x1_final, r.metrics.max_abs_e6_after_6s
-    );
-    if r.metrics.diverged != spherebot_sim::metrics::DivergedField::No(false) {
-        std::process::exit(2);
+    let timing = stage_json(&timing, &out.join("timing.json"))?;
+    commit_all(vec![trajectory, metrics, timing])?;
+    if mcap {
+        spherebot_sim::mcap_log::write_mcap_file(
+            &r.rows,
+            s.output_period,
+            s.robot.shell_radius,
+            &dir.join("run.mcap"),
+        )?;
     }
-    Ok(())
+    let us = |c: u64| c as f64 / 64.0;
+    let tilt = r
+        .metrics
+        .path
+        .and_then(|p| p.tilt_max_after_6s)
+        .map_or(String::new(), |t| {
+            format!(", shaft tilt after 6 s {t:.4} rad")
+        });
+    println!(
+        "sitl-nrf: {}: flash {} B, static RAM {} B + stack {} B; awake per period {a0}/{a1}/{a2} instructions (min/median/max, {:.0}/{:.0}/{:.0} µs at CPI 1); read→PWM {:.0}/{:.0}/{:.0} µs; overruns {overruns}; x1(end) {:.4} rad, max |e6| after 6 s {:?}{tilt}; written to {}",
+        r.identity, r.flash, r.static_ram, r.stack, us(a0), us(a1), us(a2), us(d0), us(d1), us(d2),
+        r.metrics.x1_final, r.metrics.max_abs_e6_after_6s, dir.display()
+    );
+    Ok(r.metrics.diverged != spherebot_sim::metrics::DivergedField::No(false))
 }

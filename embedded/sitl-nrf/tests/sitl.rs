@@ -22,6 +22,19 @@ fn scenario() -> Scenario {
     Scenario::from_file(&path).unwrap()
 }
 
+/// The same on the 3D plant (docs/PLANT3D.md).
+fn scenario_3d() -> Scenario {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/switch-on-nano33ble-3d.toml");
+    Scenario::from_file(&path).unwrap()
+}
+
+/// The 20 s run from switch-on on the 3D plant.
+fn full_3d() -> &'static Run {
+    static RUN: OnceLock<Run> = OnceLock::new();
+    RUN.get_or_init(|| run(&elf(), &scenario_3d(), &Script::default()).unwrap())
+}
+
 fn short(duration: f64) -> Scenario {
     let mut s = scenario();
     s.duration = duration;
@@ -132,6 +145,56 @@ fn agrees_with_the_host_runner() {
     );
 }
 
+/// On the 3D plant, from switch-on: the loop closes and stays running,
+/// the rows carry the pose (the plant is the 3D one, not the decoupled
+/// model), and the shaft's tilt after 6 s stays within 0.1 rad.
+#[test]
+fn runs_the_chain_from_switch_on_on_the_3d_plant() {
+    let r = full_3d();
+    assert_eq!(
+        r.metrics.diverged,
+        spherebot_sim::metrics::DivergedField::No(false)
+    );
+    assert!(r.rows.iter().all(|row| row.pose.is_some()));
+    let path = r.metrics.path.expect("3D path metrics");
+    let tilt = path.tilt_max_after_6s.unwrap();
+    assert!(tilt <= 0.1, "shaft tilt after 6 s {tilt} rad");
+    for f in r.telemetry.iter().filter(|f| f.t >= 0.0) {
+        assert_eq!(f.frame.mode, Mode::Running, "t = {}", f.t);
+    }
+    println!(
+        "sitl-nrf: 3D plant: tilt after 6 s {tilt:.4} rad (max {:.3}), iae_x1 {:.3}, path {:.2} m",
+        path.tilt_max, r.metrics.iae_x1, path.path_length
+    );
+}
+
+/// The image against the host runner on the 3D plant, the same chain:
+/// iae_x1 within 10 % (the tilt after 6 s, a max of a residual of a few
+/// hundredths of a radian, is printed: 0.025 against 0.022 rad when
+/// measured).
+#[test]
+fn agrees_with_the_host_runner_on_the_3d_plant() {
+    let host = run_scenario::<f32>(&scenario_3d(), &mut NoRows)
+        .unwrap()
+        .metrics;
+    let fw = &full_3d().metrics;
+    let tilt = |m: &spherebot_sim::metrics::Metrics| m.path.unwrap().tilt_max_after_6s.unwrap();
+    println!(
+        "sitl-nrf: 3D plant: iae_x1 image {:.4} host {:.4}; tilt after 6 s image {:.4} host {:.4}",
+        fw.iae_x1,
+        host.iae_x1,
+        tilt(fw),
+        tilt(&host)
+    );
+    let close = |name: &str, a: f64, b: f64| {
+        assert!(
+            (a - b).abs() <= 0.1 * b.abs(),
+            "{name}: image {a}, host {b}"
+        );
+    };
+    close("iae_x1", fw.iae_x1, host.iae_x1);
+}
+
 /// The PC goes silent 0.5 s after the loop closed: LINK_TIMEOUT within
 /// the link timeout (+ one period), failsafe, the servo at neutral and
 /// the motor off in the frames.
@@ -179,15 +242,63 @@ fn imu_nack_fails_safe_and_recovers() {
     assert_eq!(last.mode, Mode::Running, "faults 0x{:04X}", last.faults);
 }
 
-/// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
-/// embedded/target/firmware-nano33ble-test-hang.elf; skipped without it):
-/// SetGain 255 hangs the loop 0.3 s after it closed; the watchdog resets
-/// the chip after its 64 ms, the image comes back with WATCHDOG_RESET
-/// reported and the outputs off, and the PC's session starts it again (it
-/// then waits for the robot, rocking with the outputs off, to be still
-/// for the gyro's calibration).
+/// The test-hang image's panic (SetGain 254 at 0.5 s): the panic handler
+/// turns the outputs off (servo neutral, motor at zero duty) within a
+/// period of the command and they stay off; no frame until the watchdog,
+/// no longer fed, resets the chip within its 64 ms; the fresh boot reports
+/// WATCHDOG_RESET with the outputs off. On the 3D plant too.
 #[test]
-fn a_hang_is_reset_by_the_watchdog_and_started_again() {
+fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
+    let Some(image) = hang_elf() else { return };
+    for s in [short(1.0), {
+        let mut s = scenario_3d();
+        s.duration = 1.0;
+        s
+    }] {
+        let script = Script {
+            panic_at: Some(0.5),
+            ..Script::default()
+        };
+        let r = run(&image, &s, &script).unwrap();
+        assert_eq!(r.resets.len(), 1, "resets: {:?}", r.resets);
+        let off = r
+            .safe_changes
+            .iter()
+            .find(|(t, safe)| *t >= 0.49 && *safe)
+            .expect("the outputs never went off");
+        // The command's bytes, the period it is read in, the next write.
+        assert!((0.5..0.5 + 0.02).contains(&off.0), "off at {} s", off.0);
+        assert!(
+            r.safe_changes.iter().all(|(t, safe)| *t < 0.49 || *safe),
+            "on again: {:?}",
+            r.safe_changes
+        );
+        let k = (1..r.telemetry.len())
+            .find(|&k| r.telemetry[k].frame.period < r.telemetry[k - 1].frame.period)
+            .expect("a frame after the reset");
+        let (before, first) = (&r.telemetry[k - 1], &r.telemetry[k]);
+        assert!(
+            before.t < off.0 + 0.011,
+            "a frame at {} s after the panic",
+            before.t
+        );
+        let gap = first.t - off.0;
+        assert!(
+            gap > 0.064 && gap < 0.064 + 0.03,
+            "reset {gap} s after the panic"
+        );
+        assert!(first.frame.faults & faults::WATCHDOG_RESET != 0);
+        assert_eq!(
+            (first.frame.servo_half_us, first.frame.motor_duty),
+            (3000, 0)
+        );
+    }
+}
+
+/// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
+/// embedded/target/firmware-nano33ble-test-hang.elf; `None` and a line
+/// saying the test is skipped without it).
+fn hang_elf() -> Option<PathBuf> {
     let hang = std::env::var_os("SPHEREBOT_NRF_HANG_ELF").map_or_else(
         || {
             PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -200,8 +311,21 @@ fn a_hang_is_reset_by_the_watchdog_and_started_again() {
             "sitl-nrf: skipped: no test-hang image at {}",
             hang.display()
         );
-        return;
+        return None;
     }
+    Some(hang)
+}
+
+/// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
+/// embedded/target/firmware-nano33ble-test-hang.elf; skipped without it):
+/// SetGain 255 hangs the loop 0.3 s after it closed; the watchdog resets
+/// the chip after its 64 ms, the image comes back with WATCHDOG_RESET
+/// reported and the outputs off, and the PC's session starts it again (it
+/// then waits for the robot, rocking with the outputs off, to be still
+/// for the gyro's calibration).
+#[test]
+fn a_hang_is_reset_by_the_watchdog_and_started_again() {
+    let Some(hang) = hang_elf() else { return };
     let script = Script {
         hang_at: Some(0.3),
         ..Script::default()

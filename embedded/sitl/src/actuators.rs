@@ -1,15 +1,12 @@
-//! Torques from the timer registers the firmware wrote, read from the data
-//! space rather than from pin edges: through the stand-in actuator of
-//! spherebot_link::board (duty proportional to torque), or through the
-//! simulator's actuator models ([`Models`]: spherebot_sim's `dc_motor` and
-//! `servo`, as `[hardware]` in `spherebot simulate`).
+//! What the timer registers the firmware wrote ask of the actuators, read
+//! from the data space rather than from pin edges: torques through the
+//! stand-in actuator of spherebot_link::board (duty proportional to
+//! torque), or the servo's horn and the motor's duty ([`Models`]) for the
+//! run loop's actuator models (spherebot_sim's `dc_motor` and `servo`, as
+//! `[hardware]` in `spherebot simulate`).
 
 use spherebot_core::hardware::HardwareParams;
-use spherebot_core::State;
 use spherebot_link::board::{MOTOR_DUTY_MAX, MOTOR_DUTY_PER_NM, SERVO_NEUTRAL_US, SERVO_US_PER_NM};
-use spherebot_sim::dc_motor::DcMotor;
-use spherebot_sim::imu::joints;
-use spherebot_sim::servo::Servo;
 
 const TCCR1A: usize = 0x80;
 const OCR1AL: usize = 0x88;
@@ -65,27 +62,28 @@ impl Pwm {
     }
 }
 
-/// The servo and the motor as the plant feels them, driven by the PWM
-/// registers: the servo's horn angle from the pulse width
-/// (`HobbyServo::pulse` inverted), taken at the start of each Timer1 frame
-/// (TCNT1 wrapping: OCR1A is double-buffered, so a frame's pulse is the
-/// compare value at its start), limp while OC1A sends no pulses; the
-/// motor's duty from OCR2A/255 with the direction pin.
+/// What the servo and the motor are driven with, from the PWM registers:
+/// the servo's horn angle from the pulse width (`HobbyServo::pulse`
+/// inverted), taken at the start of each Timer1 frame (TCNT1 wrapping:
+/// OCR1A is double-buffered, so a frame's pulse is the compare value at
+/// its start), limp while OC1A sends no pulses; the motor's duty from
+/// OCR2A/255 with the direction pin. The run loop's servo and DC-motor
+/// models (spherebot_sim::run::Drive) turn them into torques.
 pub struct Models {
     hardware: HardwareParams<f64>,
-    motor: DcMotor,
-    servo: Servo,
     /// The horn angle of the current frame; `None` when no pulse.
     horn: Option<f64>,
     last_tcnt1: u16,
     started: bool,
 }
 
-/// One step's torques and what the registers asked for.
+/// One step's drive and whether it saturated.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Delivered {
-    /// (τx, τy) on the pendulums, N·m.
-    pub torque: [f64; 2],
+pub struct Commanded {
+    /// The horn angle of the frame, rad from neutral (`None`: limp).
+    pub horn: Option<f64>,
+    /// The motor's duty, −1..1.
+    pub duty: f64,
     /// The motor's duty was at ±1.
     pub motor_saturated: bool,
     /// The servo's pulse was at the end of its range.
@@ -93,20 +91,18 @@ pub struct Delivered {
 }
 
 impl Models {
-    /// The models of `hardware`.
+    /// The drive of `hardware`'s servo and motor.
     pub fn new(hardware: &HardwareParams<f64>) -> Self {
         Self {
             hardware: *hardware,
-            motor: DcMotor::new(hardware),
-            servo: Servo::new(hardware),
             horn: None,
             last_tcnt1: 0,
             started: false,
         }
     }
 
-    /// The torques at the true state `x` from the registers in `data`.
-    pub fn torque(&mut self, data: &[u8], x: &State<f64>) -> Delivered {
+    /// The drive the registers in `data` ask for now.
+    pub fn drive(&mut self, data: &[u8]) -> Commanded {
         let pwm = read(data);
         let tcnt1 = u16::from_le_bytes([data[TCNT1L], data[TCNT1L + 1]]);
         let s = &self.hardware.servo;
@@ -116,15 +112,9 @@ impl Models {
             self.started = true;
         }
         self.last_tcnt1 = tcnt1;
-        let [_, pitch_rate, beta, beta_rate] = joints(x);
-        let duty = f64::from(pwm.motor_duty) / f64::from(MOTOR_DUTY_MAX);
-        Delivered {
-            torque: [
-                self.horn
-                    .map_or(0.0, |h| self.servo.pendulum_torque(h, beta, beta_rate)),
-                // α̇ = γ̇_b + θ̇, the gearbox's output speed relative to the shell.
-                self.motor.torque(duty, pitch_rate + x[5]),
-            ],
+        Commanded {
+            horn: self.horn,
+            duty: f64::from(pwm.motor_duty) / f64::from(MOTOR_DUTY_MAX),
             motor_saturated: pwm.motor_duty.abs() == MOTOR_DUTY_MAX,
             servo_saturated: self.horn.is_some_and(|h| h.abs() >= s.range - 1e-9),
         }

@@ -1,24 +1,30 @@
-//! The lockstep: the firmware image in simavr and spherebot's plant, stepped
-//! together by a self-re-arming cycle timer every RK4 step.
+//! The lockstep: the firmware image in simavr in the controller's place
+//! in the host runner's loop (spherebot_sim::run::simulate_image: its
+//! plant, decoupled or 3D by the scenario's `[plant] kind`, Ξ(t),
+//! setpoints, rows, metrics and divergence), the chip run to the end of
+//! each RK4 step, which a self-re-arming cycle timer marks on its clock.
 //!
 //! Time. simavr counts cycles at 16 MHz; a watchdog reset zeroes the count
 //! and drops the timers, so the bench keeps a monotonic base and re-arms.
-//! The plant is held at its initial state until the firmware first closes
-//! the loop (its run LED, PB5, rises after the period's sensor burst); its
-//! t = 0 is that burst, as a host simulation samples at t = 0, and the steps
-//! from there to the LED are replayed (the outputs are still off then).
+//! The robot is held still at its initial pose until the firmware first
+//! closes the loop (its run LED, PB5, rises after the period's sensor
+//! burst); its t = 0 is that burst, as a host simulation samples at t = 0,
+//! and the run loop catches up over the steps from there to the LED (the
+//! outputs are still off then).
 //!
-//! Each step: the PWM registers → torque, one RK4 step of the plant with
-//! the scenario's disturbance, the encoder edges; each sensor burst: the
-//! MPU6050's registers from the true state. Two chains, by the scenario:
+//! Each step: the PWM registers → what drives the actuators, the run
+//! loop's RK4 step, the encoder edges toward the plant's angle; each
+//! sensor burst: the MPU6050's registers from the plant's truth
+//! (spherebot_sim::run::Probe). Two chains, by the scenario:
 //! - without `[hardware]`/`[estimation]` (the stand-in image): the
-//!   stand-in actuator then the scenario's actuator limits, the encoder on
-//!   x5, the `[sensor]` model's states through the stand-in scaling;
-//! - with both (the `estimation` image): the servo and motor models of
-//!   `[hardware]` ([`crate::actuators::Models`]), the encoder on the motor's
-//!   angle α = γ_b + x5 at the motor's counts, and the raw words of
-//!   `[estimation]`'s IMU model (spherebot_sim::imu; before the loop closes
-//!   the robot is held still at its initial pose, as `simulate` calibrates).
+//!   stand-in actuator's torques then the scenario's actuator limits, the
+//!   encoder on x5, the `[sensor]` model's states through the stand-in
+//!   scaling;
+//! - with both (the `estimation` image): the servo's horn and the motor's
+//!   duty ([`crate::actuators::Models`]) through the run loop's servo and
+//!   motor models of `[hardware]`, the encoder on the motor's angle α at
+//!   the motor's counts, and the raw words of `[estimation]`'s IMU model
+//!   (spherebot_sim::imu) from the box's specific force and rates.
 //!   The report adds the estimator's error (telemetry x̂ against the state
 //!   at that period's burst) and the torque mapping's error (the torque
 //!   delivered over each period against the one the firmware asked for).
@@ -32,22 +38,21 @@ use crate::mpu6050::{Health, Mpu6050};
 use crate::simavr::{self, ioctl, state, twi, Avr, CLOCK_HZ};
 use simavr_ffi as ffi;
 use spherebot_core::controller::Faults;
-use spherebot_core::{Plant, State};
+use spherebot_core::State;
 use spherebot_link::board::PERIOD_MS;
 use spherebot_link::{
     faults, Command, Decoder, Message, Mode, Poll, Session, Setpoint, Telemetry, COMMAND_FRAME_MAX,
     TELEMETRY_FRAME,
 };
-use spherebot_sim::actuator::Actuator;
-use spherebot_sim::disturbance;
-use spherebot_sim::imu::{joints, Imu};
-use spherebot_sim::integrator::rk4_step_from;
-use spherebot_sim::log::{bad_state, Divergence, Row};
-use spherebot_sim::metrics::{Accumulator, Metrics};
+use spherebot_sim::imu::Imu;
+use spherebot_sim::log::{Divergence, Row};
+use spherebot_sim::metrics::Metrics;
 use spherebot_sim::onboard::{ErrorStats, OnboardReport};
-use spherebot_sim::runner::accumulator_for;
+use spherebot_sim::run::{Columns, Drive, Image as ImageInLoop, Probe};
+use spherebot_sim::runner::run_image_scenario;
 use spherebot_sim::scenario::Scenario;
 use spherebot_sim::sensor::Sensor;
+use spherebot_sim::sink::KeptRows;
 use std::collections::{HashMap, VecDeque};
 use std::ffi::c_void;
 use std::path::Path;
@@ -191,14 +196,13 @@ pub struct Run {
     pub onboard: bool,
 }
 
-/// The estimation chain's plant side: the IMU model, the actuator models,
-/// and what the report needs per period (keyed by the period's burst cycle).
+/// The estimation chain's bench side: the IMU model, the PWM's drive, and
+/// what the report needs per period (keyed by the period's burst cycle).
 struct OnboardSim {
     imu: Imu,
     models: Models,
-    /// The initial pose with its rates zeroed: the robot held still before the loop closes.
-    still: State<f64>,
-    last_torque: [f64; 2],
+    /// The last drive's saturations (servo, motor).
+    last_saturated: [bool; 2],
     delivered: [f64; 2],
     steps: u32,
     saturated: [bool; 2],
@@ -214,27 +218,19 @@ struct World {
     uart_in: *mut ffi::avr_irq_t,
     encoder_pins: [*mut ffi::avr_irq_t; 2],
     base: u64,
-    // plant
     scenario: Scenario,
-    plant: Plant<f64>,
+    /// The stand-in's `[sensor]` model (of the states the plant gives it).
     sensor: Sensor,
-    actuator: Actuator,
-    x: State<f64>,
-    k: u64,
-    total_steps: u64,
     step_cycles: u64,
     started: bool,
-    finished: bool,
+    /// The loop did not close in time.
+    timed_out: bool,
     start_cycle: u64,
-    acc: Accumulator,
-    every: u64,
-    rows: Vec<Row>,
-    diverged: Option<Divergence>,
-    asin_clamps: u64,
-    held: u64,
     // devices
     mpu: Mpu6050,
     last_burst: u64,
+    /// A burst started: its data registers wait for the plant's truth.
+    burst_pending: bool,
     onboard: Option<OnboardSim>,
     last_byte: u64,
     frame_burst: u64,
@@ -310,146 +306,57 @@ impl World {
         [s.reference_lean.at(t), s.reference_velocity.at(t)]
     }
 
-    /// The true disturbance at t.
-    fn xi(&self, t: f64) -> [f64; 2] {
-        let s = &self.scenario;
-        disturbance::total(&s.eccentric_torque, &s.rolling_friction, &s.pulses, t)
-    }
-
-    /// Row k with `command`, then one RK4 step.
-    fn advance(&mut self, command: [f64; 2]) {
-        let h = self.scenario.step;
-        let t = self.k as f64 * h;
-        let d = self.xi(t);
-        let terms = self.plant.terms(&self.x);
-        let true_reference = [
-            terms.balance.equilibrium_angle(d[0]).0,
-            terms.velocity.equilibrium_angle(d[1]).0,
-        ];
-        let torque = match &mut self.onboard {
-            Some(o) => {
-                // SAFETY: ramend + 1 bytes of the live chip's data space, read only.
-                let data = unsafe {
-                    std::slice::from_raw_parts(
-                        (*self.avr).data,
-                        usize::from((*self.avr).ramend) + 1,
-                    )
-                };
-                let d = o.models.torque(data, &self.x);
-                if self.started {
-                    o.delivered[0] += d.torque[0];
-                    o.delivered[1] += d.torque[1];
-                    o.steps += 1;
-                    o.saturated[0] |= d.servo_saturated;
-                    o.saturated[1] |= d.motor_saturated;
-                }
-                o.last_torque = d.torque;
-                d.torque
-            }
-            None => self.actuator.apply(command, h),
-        };
-        let setpoint = self.setpoint(t);
-        let (estimate, reference, fault_bits) = match &self.latest {
-            Some(f) => (
-                f.estimate.map(f64::from),
-                f.reference.map(f64::from),
-                f.faults,
-            ),
-            None => ([0.0; 2], [0.0; 2], 0),
-        };
-        let row = Row {
-            t,
-            x: self.x,
-            torque,
-            disturbance: d,
-            setpoint,
-            estimate,
-            pendulum_reference: reference,
-            true_reference,
-            faults: Faults {
-                asin_clamp: [fault_bits & faults::ASIN_CLAMP != 0; 2],
-                non_finite_input: fault_bits & faults::CONTROLLER_HELD != 0,
-                non_finite_output: false,
-            },
-            // The SITL runs the decoupled plant.
-            pose: None,
-            guidance: None,
-        };
-        self.acc.push(&row);
-        if self.k.is_multiple_of(self.every) {
-            self.rows.push(row);
-        }
-        if self.k >= self.total_steps {
-            self.finished = true;
-            return;
-        }
-        let k1 = self.plant.derivative_from(&terms, &self.x, torque, d);
-        let s = &self.scenario;
-        let plant = &self.plant;
-        let mut cached = (f64::NAN, d);
-        let x = rk4_step_from(t, &self.x, h, k1, |t, x| {
-            if t != cached.0 {
-                cached = (
-                    t,
-                    disturbance::total(&s.eccentric_torque, &s.rolling_friction, &s.pulses, t),
-                );
-            }
-            plant.derivative(x, torque, cached.1)
-        });
-        self.x = x;
-        self.k += 1;
-        if let Some(cause) = bad_state(&self.x) {
-            self.diverged = Some(Divergence { t: t + h, cause });
-            self.finished = true;
-        }
-        let angle = self.encoder_angle();
-        self.encoder.follow(angle);
-    }
-
-    /// The angle the encoder measures: x5 (stand-in) or α = γ_b + x5.
-    fn encoder_angle(&self) -> f64 {
+    /// The angle the encoder measures: x5 (stand-in) or the motor's α.
+    fn encoder_angle(&self, probe: &dyn Probe) -> f64 {
         match self.onboard {
-            Some(_) => joints(&self.x)[0] + self.x[4],
-            None => self.x[4],
+            Some(_) => probe.joints().motor,
+            None => probe.observed()[4],
         }
     }
 
-    /// A sensor burst starts: the period that ended is closed, the data
-    /// registers are filled.
-    fn burst(&mut self) {
-        let now = self.now();
-        let previous = self.last_burst;
-        self.last_burst = now;
-        self.pwm_changed_since_burst = false;
-        let t = self.plant_time(now).max(0.0);
-        let d = self.xi(t);
+    /// The burst that started (flagged by the bus): the period that ended
+    /// is closed, the data registers are filled from the plant's truth.
+    fn burst(&mut self, probe: &mut dyn Probe) {
+        let now = self.last_burst;
         match &mut self.onboard {
             Some(o) => {
-                if o.steps > 0 {
-                    let n = f64::from(o.steps);
-                    let mean = [o.delivered[0] / n, o.delivered[1] / n];
-                    o.delivered_by_burst.insert(previous, (mean, o.saturated));
-                }
-                o.delivered = [0.0; 2];
-                o.steps = 0;
-                o.saturated = [false; 2];
                 let raw = if self.started {
-                    o.truth_by_burst.insert(now, self.x);
-                    let xdot = self.plant.derivative(&self.x, o.last_torque, d);
-                    o.imu.read(&self.x, &xdot)
+                    o.truth_by_burst.insert(now, probe.estimated());
+                    let s = probe.signals();
+                    o.imu.read_ideal(s.specific_force, s.gyro)
                 } else {
-                    o.imu.read(&o.still, &[0.0; 8])
+                    let s = probe.signals();
+                    o.imu.read_ideal(s.specific_force, s.gyro)
                 };
                 self.mpu.sample_raw(&raw);
             }
             None => {
                 let y = if self.started {
-                    self.sensor.measure(&self.x)
+                    self.sensor.measure(&probe.observed())
                 } else {
-                    self.still_sensor.measure(&self.x)
+                    self.still_sensor.measure(&probe.observed())
                 };
                 self.mpu.sample(&y);
             }
+        }
+    }
+
+    /// A burst starts (on the bus): the period that ended is closed.
+    fn burst_started(&mut self) {
+        let now = self.now();
+        let previous = self.last_burst;
+        self.last_burst = now;
+        self.pwm_changed_since_burst = false;
+        self.burst_pending = true;
+        if let Some(o) = &mut self.onboard {
+            if o.steps > 0 {
+                let n = f64::from(o.steps);
+                let mean = [o.delivered[0] / n, o.delivered[1] / n];
+                o.delivered_by_burst.insert(previous, (mean, o.saturated));
+            }
+            o.delivered = [0.0; 2];
+            o.steps = 0;
+            o.saturated = [false; 2];
         }
     }
 
@@ -543,6 +450,10 @@ impl World {
     }
 }
 
+/// Every plant step on the chip's clock: the PWM registers (the
+/// computation delay, the outputs' safety), the run LED before the loop
+/// closes, and the PC's side. The plant itself is stepped by the run loop
+/// (spherebot_sim::run::simulate_image) between the chip's steps.
 unsafe extern "C" fn on_step(_: *mut ffi::avr_t, when: u64, param: *mut c_void) -> u64 {
     // SAFETY: `param` is the boxed world, alive while the chip runs.
     let w = unsafe { &mut *(param as *mut World) };
@@ -557,13 +468,11 @@ unsafe extern "C" fn on_step(_: *mut ffi::avr_t, when: u64, param: *mut c_void) 
     w.last_pwm = Some(pwm);
     if !w.started {
         if w.data()[PORTB] & RUN_LED != 0 {
-            // The loop closed at the last burst: t = 0 there; replay to now.
+            // The loop closed at the last burst: t = 0 there; the run loop
+            // catches up to now with the outputs off until then.
             w.started = true;
             w.start_cycle = w.last_burst;
             let behind = (now - w.start_cycle) / w.step_cycles;
-            for _ in 0..behind {
-                w.advance(pwm.torque());
-            }
             w.pc(w.plant_time(now));
             return w.start_cycle + (behind + 1) * w.step_cycles - w.base;
         }
@@ -573,7 +482,7 @@ unsafe extern "C" fn on_step(_: *mut ffi::avr_t, when: u64, param: *mut c_void) 
             0.0
         };
         if now as f64 / CLOCK_HZ as f64 > from + START_TIMEOUT {
-            w.finished = true;
+            w.timed_out = true;
         }
         w.pc(-1.0);
         return when + w.step_cycles;
@@ -584,17 +493,8 @@ unsafe extern "C" fn on_step(_: *mut ffi::avr_t, when: u64, param: *mut c_void) 
         let t = w.plant_time(now);
         w.safe_changes.push((t, safe));
     }
-    w.advance(pwm.torque());
     let t = w.plant_time(now);
     w.pc(t);
-    if w.encoder.target != w.encoder.emitted && !w.edge_armed {
-        w.edge_armed = true;
-        // SAFETY: re-arming our own timer with the same world.
-        unsafe { ffi::avr_cycle_timer_register(w.avr, 1, Some(on_edge), param) };
-    }
-    if w.finished {
-        return 0;
-    }
     when + w.step_cycles
 }
 
@@ -624,7 +524,7 @@ unsafe extern "C" fn on_twi(_: *mut ffi::avr_irq_t, value: u32, param: *mut c_vo
     let (msg, addr, data) = twi::unpack(value);
     let (reply, burst) = w.mpu.on_message(msg, addr, data);
     if burst {
-        w.burst();
+        w.burst_started();
     }
     if let Some(r) = reply {
         // SAFETY: the TWI input IRQ of the live chip.
@@ -647,10 +547,6 @@ unsafe extern "C" fn on_uart(_: *mut ffi::avr_irq_t, value: u32, param: *mut c_v
     while let Some(frame) = w.decoder.next_message() {
         let cycle = w.now();
         let t = w.plant_time(cycle);
-        if w.started {
-            w.asin_clamps += u64::from(frame.faults & faults::ASIN_CLAMP != 0);
-            w.held += u64::from(frame.faults & faults::CONTROLLER_HELD != 0);
-        }
         let ms = w.clock_ms();
         w.session.received(&frame, ms);
         w.latest = Some(frame);
@@ -682,12 +578,186 @@ unsafe extern "C" fn on_awake(_: *mut ffi::avr_irq_t, value: u32, param: *mut c_
     }
 }
 
+/// The chip and the world its callbacks share, as the run loop's image.
+struct Board {
+    /// `None` once finished (the chip dropped before the world).
+    avr: Option<Avr>,
+    world: *mut World,
+    /// simavr's cycle at the last instruction (a reset zeroes it).
+    last: u64,
+    port_d: u32,
+}
+
+impl Board {
+    fn w(&mut self) -> &mut World {
+        // SAFETY: the world is live while the board is, and only reached
+        // from callbacks inside `Avr::step`, never during this borrow.
+        unsafe { &mut *self.world }
+    }
+
+    fn raise_encoder(&mut self) {
+        let avr = self.avr.as_ref().expect("live chip");
+        // SAFETY: `world` is live; port D pins of the live chip.
+        unsafe {
+            let (a, b) = (*self.world).encoder.levels();
+            simavr::raise(avr.irq(self.port_d, 2), u32::from(a));
+            simavr::raise(avr.irq(self.port_d, 3), u32::from(b));
+        }
+    }
+
+    /// One instruction (or a sleep to the next event); a watchdog reset
+    /// taken care of; a burst's registers filled from `probe`.
+    fn step(&mut self, probe: &mut dyn Probe) -> Result<(), String> {
+        let avr = self.avr.as_ref().expect("live chip");
+        let st = avr.step();
+        if st == state::CRASHED {
+            return Err("the firmware crashed in simavr".to_string());
+        }
+        if st == state::DONE {
+            return Err("the firmware stopped (sleep with interrupts off)".to_string());
+        }
+        let c = avr.cycle();
+        if c < self.last {
+            // A reset: a monotonic base, the timers and the pins again.
+            let raw = avr.raw();
+            avr.quiet_uart();
+            let last = self.last;
+            let param = self.world as *mut c_void;
+            let w = self.w();
+            w.base += last;
+            let base = w.base;
+            w.resets.push(base);
+            let step_cycles = w.step_cycles;
+            let next = if w.started {
+                let done = (w.base - w.start_cycle) / step_cycles + 1;
+                w.start_cycle + done * step_cycles
+            } else {
+                w.base + step_cycles
+            };
+            w.edge_armed = false;
+            // SAFETY: re-arming our timer on the live chip with the live world.
+            unsafe { ffi::avr_cycle_timer_register(raw, next - base, Some(on_step), param) };
+            self.raise_encoder();
+        }
+        self.last = c;
+        if std::mem::take(&mut self.w().burst_pending) {
+            self.w().burst(probe);
+        }
+        Ok(())
+    }
+
+    /// The chip and the world apart, the chip gone: the world's records
+    /// and the data space at the end.
+    fn finish(mut self) -> (Box<World>, u64, Vec<u8>) {
+        let avr = self.avr.take().expect("live chip");
+        let cycles = avr.cycle();
+        let ram = avr.data().to_vec();
+        drop(avr);
+        // SAFETY: the chip is gone; the world is ours again.
+        let w = unsafe { Box::from_raw(std::mem::replace(&mut self.world, std::ptr::null_mut())) };
+        (w, cycles, ram)
+    }
+}
+
+impl Drop for Board {
+    fn drop(&mut self) {
+        drop(self.avr.take());
+        if !self.world.is_null() {
+            // SAFETY: the chip is gone; nothing else holds the world.
+            drop(unsafe { Box::from_raw(self.world) });
+        }
+    }
+}
+
+impl ImageInLoop for Board {
+    fn switch_on(&mut self, probe: &mut dyn Probe) -> Result<(), String> {
+        while !self.w().started {
+            if self.w().timed_out {
+                let w = self.w();
+                let bits = w.latest.map_or(0, |f| f.faults);
+                let names: Vec<_> = spherebot_link::fault_names(bits).collect();
+                return Err(format!(
+                    "the firmware did not close the loop within {START_TIMEOUT} s of power-on (telemetry frames: {}, last mode: {:?}, faults 0x{bits:04X}: {})",
+                    w.telemetry.len(),
+                    w.latest.map(|f| f.mode),
+                    if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                ));
+            }
+            self.step(probe)?;
+        }
+        Ok(())
+    }
+
+    fn run_to(&mut self, t: f64, probe: &mut dyn Probe) -> Result<Drive, String> {
+        let w = self.w();
+        let until = w.start_cycle + (t * CLOCK_HZ as f64).round() as u64;
+        // The torques of the step that ended, for the report.
+        if let Some(o) = &mut w.onboard {
+            let tau = probe.torque();
+            o.delivered[0] += tau[0];
+            o.delivered[1] += tau[1];
+            o.steps += 1;
+            o.saturated[0] |= o.last_saturated[0];
+            o.saturated[1] |= o.last_saturated[1];
+        }
+        // The encoder follows the plant at the step's start.
+        let angle = w.encoder_angle(probe);
+        w.encoder.follow(angle);
+        if w.encoder.target != w.encoder.emitted && !w.edge_armed {
+            w.edge_armed = true;
+            let raw = w.avr;
+            // SAFETY: our own timer on the live chip with the live world.
+            unsafe {
+                ffi::avr_cycle_timer_register(raw, 1, Some(on_edge), self.world as *mut c_void)
+            };
+        }
+        while self.w().now() < until {
+            self.step(probe)?;
+        }
+        let w = self.w();
+        let pwm = w.last_pwm.unwrap_or_else(|| actuators::read(w.data()));
+        Ok(match &mut w.onboard {
+            None => Drive::Torque(pwm.torque()),
+            Some(o) => {
+                // SAFETY: ramend + 1 bytes of the live chip's data space, read only.
+                let data = unsafe {
+                    std::slice::from_raw_parts((*w.avr).data, usize::from((*w.avr).ramend) + 1)
+                };
+                let c = o.models.drive(data);
+                o.last_saturated = [c.servo_saturated, c.motor_saturated];
+                Drive::Actuators {
+                    horn: c.horn,
+                    duty: c.duty,
+                }
+            }
+        })
+    }
+
+    fn columns(&self) -> Option<Columns> {
+        // SAFETY: as in `w`, read only.
+        let w = unsafe { &*self.world };
+        w.latest.map(|f| Columns {
+            estimate: f.estimate.map(f64::from),
+            pendulum_reference: f.reference.map(f64::from),
+            faults: Faults {
+                asin_clamp: [f.faults & faults::ASIN_CLAMP != 0; 2],
+                non_finite_input: f.faults & faults::CONTROLLER_HELD != 0,
+                non_finite_output: false,
+            },
+        })
+    }
+}
+
 /// Runs `scenario` with the firmware image `elf` in the loop.
 pub fn run(elf: &Path, scenario: &Scenario, script: Script) -> Result<Run, String> {
     run_with_peer(elf, scenario, script, None)
 }
 
-/// [`run`] with `peer` on the UART besides the bench's own PC side.
+/// [`run`] with `peer` on the UART besides the bench's own PC side. The
+/// plant (decoupled or 3D, by the scenario's `[plant] kind`), Ξ(t), the
+/// setpoints, the rows, the metrics and the divergence are the host
+/// runner's (spherebot_sim::run::simulate_image); the image takes the
+/// controller's place.
 pub fn run_with_peer(
     elf: &Path,
     scenario: &Scenario,
@@ -702,26 +772,18 @@ pub fn run_with_peer(
             scenario.step
         ));
     }
-    let acc = accumulator_for(scenario);
     let onboard = match (scenario.onboard.hardware, scenario.onboard.estimation) {
         (None, None) => None,
-        (Some(hw), Some(e)) => {
-            let mut still = scenario.initial;
-            for i in [1, 3, 5, 7] {
-                still[i] = 0.0;
-            }
-            Some(OnboardSim {
-                imu: Imu::new(e.imu, scenario.robot.gravity, scenario.robot.shell_radius),
-                models: Models::new(&hw),
-                still,
-                last_torque: [0.0; 2],
-                delivered: [0.0; 2],
-                steps: 0,
-                saturated: [false; 2],
-                delivered_by_burst: HashMap::new(),
-                truth_by_burst: HashMap::new(),
-            })
-        }
+        (Some(hw), Some(e)) => Some(OnboardSim {
+            imu: Imu::new(e.imu, scenario.robot.gravity, scenario.robot.shell_radius),
+            models: Models::new(&hw),
+            last_saturated: [false; 2],
+            delivered: [0.0; 2],
+            steps: 0,
+            saturated: [false; 2],
+            delivered_by_burst: HashMap::new(),
+            truth_by_burst: HashMap::new(),
+        }),
         _ => {
             return Err(
                 "the firmware's estimation image needs both [hardware] and [estimation] (the stand-in image neither)"
@@ -733,6 +795,14 @@ pub fn run_with_peer(
         .onboard
         .hardware
         .map(|hw| hw.motor.counts_per_revolution);
+    // The encoder's origin: the angle it reads at the initial state.
+    let initial_angle = {
+        let plant = spherebot_sim::run::plant_for(scenario).map_err(|e| e.to_string())?;
+        match onboard {
+            Some(_) => plant.joints().motor,
+            None => plant.observed()[4],
+        }
+    };
     let twi_irq = ioctl(b't', b'w', b'i', 0);
     let port_d = ioctl(b'i', b'o', b'g', b'D');
     let port_b = ioctl(b'i', b'o', b'g', b'B');
@@ -742,32 +812,19 @@ pub fn run_with_peer(
         uart_in: avr.irq(ioctl(b'u', b'a', b'r', b'0'), ffi::UART_IRQ_INPUT as i32),
         encoder_pins: [avr.irq(port_d, 2), avr.irq(port_d, 3)],
         base: 0,
-        plant: Plant::new(scenario.robot),
         sensor: Sensor::new(scenario.sensor.clone()),
-        actuator: Actuator::new(scenario.actuator),
-        x: scenario.initial,
-        k: 0,
-        total_steps: (scenario.duration / scenario.step).round() as u64,
         step_cycles,
         started: false,
-        finished: false,
+        timed_out: false,
         start_cycle: 0,
-        acc,
-        every: (scenario.output_period / scenario.step).round().max(1.0) as u64,
-        rows: Vec::new(),
-        diverged: None,
-        asin_clamps: 0,
-        held: 0,
         mpu: Mpu6050::new(),
         last_burst: 0,
+        burst_pending: false,
         last_byte: 0,
         frame_burst: 0,
         encoder: {
             let mut e = counts.map_or_else(Encoder::default, Encoder::with_counts);
-            e.follow(match onboard {
-                Some(_) => joints(&scenario.initial)[0] + scenario.initial[4],
-                None => scenario.initial[4],
-            });
+            e.follow(initial_angle);
             e.emitted = e.target;
             e
         },
@@ -802,17 +859,8 @@ pub fn run_with_peer(
         resets: Vec::new(),
         scenario: scenario.clone(),
     });
-    let w = Box::into_raw(world);
-    let param = w as *mut c_void;
-    let raise_encoder = |avr: &Avr, w: *mut World| {
-        // SAFETY: `w` is live; port D pins of the live chip.
-        unsafe {
-            let (a, b) = (*w).encoder.levels();
-            simavr::raise(avr.irq(port_d, 2), u32::from(a));
-            simavr::raise(avr.irq(port_d, 3), u32::from(b));
-        }
-    };
-    // SAFETY: `w` stays alive until after the chip is dropped below.
+    let param = Box::into_raw(world) as *mut c_void;
+    // SAFETY: the world stays alive until the board drops the chip.
     unsafe {
         avr.notify(avr.irq(twi_irq, ffi::TWI_IRQ_OUTPUT as i32), on_twi, param);
         avr.notify(
@@ -823,67 +871,25 @@ pub fn run_with_peer(
         avr.notify(avr.irq(port_b, 4), on_awake, param);
         avr.timer_at(step_cycles, on_step, param);
     }
-    raise_encoder(&avr, w);
-    let mut last = 0u64;
-    let outcome = loop {
-        let st = avr.step();
-        if st == state::CRASHED {
-            break Err("the firmware crashed in simavr".to_string());
-        }
-        if st == state::DONE {
-            break Err("the firmware stopped (sleep with interrupts off)".to_string());
-        }
-        let c = avr.cycle();
-        if c < last {
-            // A reset: a monotonic base, the timers and the pins again.
-            // SAFETY: `w` is live and not borrowed elsewhere now.
-            unsafe {
-                (*w).base += last;
-                (*w).resets.push((*w).base);
-                avr.quiet_uart();
-                let next = if (*w).started {
-                    let done = ((*w).base - (*w).start_cycle) / step_cycles + 1;
-                    (*w).start_cycle + done * step_cycles
-                } else {
-                    (*w).base + step_cycles
-                };
-                ffi::avr_cycle_timer_register(avr.raw(), next - (*w).base, Some(on_step), param);
-                (*w).edge_armed = false;
-            }
-            raise_encoder(&avr, w);
-        }
-        last = c;
-        // SAFETY: reading a flag of the live world between instructions.
-        if unsafe { (*w).finished } {
-            break Ok(());
-        }
+    let mut board = Board {
+        avr: Some(avr),
+        world: param as *mut World,
+        last: 0,
+        port_d,
     };
-    let cycles = avr.cycle();
-    let ram = avr.data().to_vec();
-    drop(avr);
-    // SAFETY: the chip is gone; the world is ours again.
-    let w = unsafe { Box::from_raw(w) };
-    outcome?;
-    if !w.started {
-        return Err(format!(
-            "the firmware did not close the loop within {START_TIMEOUT} s of power-on (telemetry frames: {}, last mode: {:?}, faults 0x{:04X}: {})",
-            w.telemetry.len(),
-            w.latest.map(|f| f.mode),
-            w.latest.map_or(0, |f| f.faults),
-            {
-                let names: Vec<_> = spherebot_link::fault_names(w.latest.map_or(0, |f| f.faults)).collect();
-                if names.is_empty() { "none".to_string() } else { names.join(", ") }
-            }
-        ));
-    }
-    let mut metrics = w.acc.finish(w.asin_clamps, w.held, w.diverged.as_ref());
+    board.raise_encoder();
+    let mut rows = KeptRows::all();
+    let result = run_image_scenario(scenario, &mut board, &mut rows);
+    let (w, cycles, ram) = board.finish();
+    let result = result.map_err(|e| e.to_string())?;
+    let mut metrics = result.metrics;
     if let Some(o) = &w.onboard {
         metrics.onboard = Some(onboard_report(o, &w.telemetry));
     }
     Ok(Run {
-        rows: w.rows,
+        rows: rows.into_rows(),
         metrics,
-        diverged: w.diverged,
+        diverged: result.log.diverged,
         telemetry: w.telemetry,
         awake: w.awake,
         resets: w.resets,

@@ -7,7 +7,6 @@ use spherebot_sim::error::one_line;
 use spherebot_sim::files::OutputDir;
 use spherebot_sim::scenario::Scenario;
 use spherebot_sitl::bench::{run_with_peer, Peer, Script};
-use spherebot_sitl::identity::Identity;
 use spherebot_sitl::image::Image;
 use spherebot_sitl::output::{write_all, Timing};
 use spherebot_sitl::pty::Pty;
@@ -67,7 +66,7 @@ fn go(args: &Args) -> Result<bool, String> {
     let image = Image::read(&args.firmware)?;
     // The image's controller, gains and rate; a scenario naming others is
     // refused here, before the image runs.
-    let identity = Identity::read(&args.firmware)?;
+    let identity = spherebot_sitl::identity::read(&args.firmware)?;
     let source = std::fs::read_to_string(&args.scenario)
         .map_err(|e| format!("{}: {e}", args.scenario.display()))?;
     identity

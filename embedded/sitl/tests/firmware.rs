@@ -818,8 +818,7 @@ fn a_late_start_closes_the_loop() {
 /// SHA-256 is the ELF file's.
 #[test]
 fn the_images_identity_is_read_from_the_elf() {
-    use spherebot_sitl::identity::Identity;
-    let id = Identity::read(&firmware()).unwrap();
+    let id = spherebot_sitl::identity::read(&firmware()).unwrap();
     assert_eq!(id.controller.name(), "uesmc");
     assert_eq!(id.preset.name(), "corrected");
     assert_eq!(id.period, 0.01);
@@ -833,7 +832,7 @@ fn the_images_identity_is_read_from_the_elf() {
         "SPHEREBOT_FIRMWARE_HANG_ELF",
         "../firmware/target/test-hang/avr-none/release/spherebot-firmware.elf",
     );
-    let h = Identity::read(&hang).unwrap();
+    let h = spherebot_sitl::identity::read(&hang).unwrap();
     assert_eq!(h.features, ["uesmc", "test-hang"]);
     assert_ne!(h.sha256, id.sha256);
 }
@@ -869,11 +868,6 @@ fn a_scenario_that_is_not_the_image_is_refused_before_it_runs() {
             "control_period = 0.01",
             "control_period = 0.005",
             "control_period",
-        ),
-        (
-            "[controller]",
-            "[plant]\nkind = \"3d\"\n\n[controller]",
-            "[plant]",
         ),
     ]
     .into_iter()
@@ -917,6 +911,23 @@ fn a_scenario_that_is_not_the_image_is_refused_before_it_runs() {
         let name = e.unwrap().file_name().to_string_lossy().into_owned();
         assert!(!name.contains(".partial-"), "{name} left");
     }
+    // `[plant] kind = "3d"` runs the image on the 3D plant: the path
+    // metrics (the shaft's tilt) are there, as they are not on the
+    // decoupled plant.
+    assert!(m.get("tilt_max").is_none(), "decoupled: no tilt");
+    let path = dir.join("short-3d.toml");
+    std::fs::write(
+        &path,
+        base.replace("duration = 20.0", "duration = 0.2")
+            .replace("[controller]", "[plant]\nkind = \"3d\"\n\n[controller]"),
+    )
+    .unwrap();
+    let out = dir.join("out-3d");
+    let o = sitl(&path, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(m["tilt_max"].as_f64().is_some(), "3D: {m}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
