@@ -347,18 +347,31 @@ fn the_watchdog_recovers_a_hang() {
 /// A panic (the test-hang image panics on command at 1 s): the panic
 /// handler turns the outputs off at once, as the PWM registers show (motor
 /// PWM disconnected, servo at neutral), they stay off, and the watchdog,
-/// no longer fed, resets the chip within its 64 ms.
+/// no longer fed, resets the chip within its 64 ms; on the decoupled and
+/// on the 3D plant (whose rows carry the pose).
 #[test]
-fn the_panic_handler_turns_the_outputs_off() {
+fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
     let image = elf(
         "SPHEREBOT_FIRMWARE_HANG_ELF",
         "../firmware/target/test-hang/avr-none/release/spherebot-firmware.elf",
     );
+    let mut three_d = short(1.5);
+    three_d.plant.kind = spherebot_sim::plant_spec::PlantKind::ThreeD;
+    for s in [short(1.5), three_d] {
+        panics_safely(&image, &s);
+    }
+}
+
+fn panics_safely(image: &std::path::Path, s: &Scenario) {
     let script = Script {
         panic_at: Some(1.0),
         ..Script::default()
     };
-    let r = run(&image, &short(1.5), script).unwrap();
+    let r = run(image, s, script).unwrap();
+    assert_eq!(
+        r.rows[0].pose.is_some(),
+        s.plant.kind == spherebot_sim::plant_spec::PlantKind::ThreeD
+    );
     assert_eq!(r.resets.len(), 1, "resets: {:?}", r.resets);
     let reset_t = (r.resets[0] as f64 - r.start_cycle as f64) / 16e6;
     // Running (outputs on) until the command; off within one period of it.
