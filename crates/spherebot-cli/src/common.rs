@@ -8,7 +8,7 @@ use spherebot_lab::sweep::Sweep;
 use spherebot_sim::disturbance::Schedule;
 use spherebot_sim::files::{read_text_at_most, INPUT_LIMIT};
 use spherebot_sim::report::Provenance;
-use spherebot_sim::scenario::{ControllerKind, Scenario};
+use spherebot_sim::scenario::{ControllerKind, Ineffective, Scenario};
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
@@ -73,7 +73,13 @@ pub fn load_sweep(
             .with_fixed("controller.gains", preset.name())
             .map_err(|e| Failure::Error(format!("--gains with {file}: {e}")))?;
     }
-    report_ineffective(path, &sweep);
+    for i in sweep.ineffective() {
+        report(&format!(
+            "note: {}: {}",
+            path.display(),
+            note_text(&i, gains)
+        ));
+    }
     Ok(sweep)
 }
 
@@ -133,6 +139,14 @@ pub fn load_scenario(
     let scenario = &mut file.scenario;
     if let Some(kind) = controller {
         scenario.controller.kind = kind;
+        // The file's checks ran for its own controller.
+        if let Some((key, why)) = scenario.lqi_design_problem() {
+            return Err(Failure::Error(format!(
+                "{}: --controller {}: {key}: {why}",
+                file.name,
+                kind.name()
+            )));
+        }
     }
     if let Some(preset) = gains {
         scenario.controller.gains = preset;
@@ -150,19 +164,17 @@ pub fn load_scenario(
         ));
     }
     for i in scenario.ineffective_keys_in(&file.text) {
-        let line = match gains {
-            Some(p) if i.key == "controller.gains" => format!("--gains {}: {}", p.name(), i.reason),
-            _ => i.to_string(),
-        };
-        report(&format!("note: {}: {line}", file.name));
+        report(&format!("note: {}: {}", file.name, note_text(&i, gains)));
     }
     Ok(file)
 }
 
-/// Names on stderr every key of a sweep file that has no effect on its runs.
-pub fn report_ineffective(path: &Path, sweep: &Sweep) {
-    for i in sweep.ineffective() {
-        report(&format!("note: {}: {i}", path.display()));
+/// A key with no effect in words; a preset that `--gains` set is named as
+/// the option, not as a key of the file.
+fn note_text(i: &Ineffective, gains: Option<Preset>) -> String {
+    match gains {
+        Some(p) if i.key == "controller.gains" => format!("--gains {}: {}", p.name(), i.reason),
+        _ => i.to_string(),
     }
 }
 

@@ -476,3 +476,237 @@ fn sweep_scatter_metric_is_the_users_choice() {
     );
     assert_one_line_error(&bad, &["--scatter nope"]);
 }
+
+/// An LQI whose Riccati equation cannot be solved used to pass `check` and
+/// then stop `simulate` with `controller configuration: \`controller.lqi\`
+/// is out of range`: no line, no weights, no reason. It is refused before
+/// any run, by every command, naming the key written and the values.
+#[test]
+fn an_lqi_that_cannot_be_designed_is_refused_naming_its_weights() {
+    let o = check(
+        "[controller]\nkind = \"lqi\"\n[controller.lqi]\ntorque_weight = 1e-300\n",
+        &[],
+    );
+    assert_one_line_error(
+        &o,
+        &[
+            "s.toml:4: controller.lqi.torque_weight:",
+            "Riccati equation does not converge",
+            "state_weights = [25, 4, 25, 1, 25], torque_weight = 1e-300",
+        ],
+    );
+    assert!(!stderr(&o).contains("out of range"), "{}", stderr(&o));
+    // The controller chosen on the command line is checked too.
+    let dir = temp_dir("careful-lqi");
+    std::fs::write(
+        dir.join("w.toml"),
+        "name = \"w\"\nduration = 0.05\n[controller.lqi]\nstate_weights = [1e300, 1, 1, 1, 1]\n",
+    )
+    .unwrap();
+    let o = spherebot_in(
+        &dir,
+        &[
+            "simulate",
+            "--scenario",
+            "w.toml",
+            "--controller",
+            "lqi",
+            "--out",
+            "o",
+        ],
+    );
+    assert_one_line_error(
+        &o,
+        &["--controller lqi", "state_weights = [1e300, 1, 1, 1, 1]"],
+    );
+    assert!(!dir.join("o/metrics.json").exists());
+    // reproduce runs an LQI on every base scenario: refused before its runs.
+    let o = spherebot_in(
+        &dir,
+        &[
+            "reproduce",
+            "--scenario",
+            "w.toml",
+            "--duration",
+            "0.05",
+            "--out",
+            "r",
+        ],
+    );
+    assert_one_line_error(&o, &["w.toml: the LQI runs", "state_weights"]);
+    assert!(!dir.join("r/summary.md").exists());
+}
+
+/// `reproduce --scenario` said nothing of keys that change none of its
+/// runs (it replaces [controller], but [estimation] without `enabled` and
+/// the 3D plant's keys on the decoupled plant are the user's).
+#[test]
+fn reproduce_names_the_keys_of_its_scenario_that_have_no_effect() {
+    let dir = temp_dir("careful-reproduce-notes");
+    std::fs::write(
+        dir.join("r.toml"),
+        "name = \"r\"\n[estimation]\ngyro_noise = 0.01\n[robot.inertia]\nyoke_mass = 0.1\n",
+    )
+    .unwrap();
+    let o = spherebot_in(
+        &dir,
+        &[
+            "reproduce",
+            "--scenario",
+            "r.toml",
+            "--duration",
+            "0.05",
+            "--out",
+            "r",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let n = notes(&o).join("\n");
+    assert!(
+        n.contains("note: r.toml: estimation.gyro_noise has no effect")
+            && n.contains("note: r.toml: robot.inertia.yoke_mass has no effect"),
+        "{n}"
+    );
+    // On the 3D plant the inertia acts: no note for it.
+    let o = spherebot_in(
+        &dir,
+        &[
+            "reproduce",
+            "--scenario",
+            "r.toml",
+            "--plant",
+            "3d",
+            "--duration",
+            "0.05",
+            "--out",
+            "r3",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let n = notes(&o).join("\n");
+    assert!(!n.contains("yoke_mass"), "{n}");
+}
+
+/// `sweep --gains robust --controller nnsmc` named `controller.gains`, a
+/// key the file does not have, as what has no effect: the note names the
+/// option, as `simulate` and `check` do.
+#[test]
+fn a_sweep_names_the_gains_option_not_a_key_the_file_lacks() {
+    let dir = temp_dir("careful-sweep-gains-note");
+    std::fs::write(
+        dir.join("s.toml"),
+        "duration = 0.05\n[sweep]\n\"robot.shell_mass\" = { uniform = [2.4, 3.6] }\n",
+    )
+    .unwrap();
+    let o = spherebot_in(
+        &dir,
+        &[
+            "sweep",
+            "--scenario",
+            "s.toml",
+            "--runs",
+            "2",
+            "--controller",
+            "nnsmc",
+            "--gains",
+            "robust",
+            "--out",
+            "o",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let n = notes(&o);
+    assert!(
+        n.len() == 1 && n[0].starts_with("note: s.toml: --gains robust: NNSMC reads only part"),
+        "{n:?}"
+    );
+}
+
+/// `tune` read its scenario again at the end to write tuned.toml: a file
+/// edited during a long search gave a tuned.toml of the edited file (and a
+/// scenario from a pipe hung there). The text that was tuned is the one
+/// written out.
+#[cfg(unix)]
+#[test]
+fn tune_reads_its_scenario_once() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = temp_dir("careful-tune-once");
+    let text = "name = \"once\"\nduration = 0.05\n[sweep]\n\"robot.shell_mass\" = { uniform = [2.4, 3.6] }\n";
+    let fifo = dir.join("pipe.toml");
+    let c = std::ffi::CString::new(fifo.as_os_str().as_bytes()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let child = common::binary()
+        .args([
+            "tune",
+            "--scenario",
+            "pipe.toml",
+            "--tune",
+            "k2=1:1:10",
+            "--runs",
+            "2",
+            "--iterations",
+            "1",
+            "--out",
+            "t",
+        ])
+        .current_dir(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&fifo)
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
+    let o = wait_at_most(
+        child,
+        Duration::from_secs(120),
+        "tune waited for a second read",
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tuned = std::fs::read_to_string(dir.join("t/tuned.toml")).unwrap();
+    assert!(
+        tuned.contains("name = \"once\"") && tuned.contains("k2 = "),
+        "{tuned}"
+    );
+}
+
+/// The output of `child`, which must end within `limit` (else it is killed
+/// and the test fails with `why`).
+fn wait_at_most(mut child: std::process::Child, limit: Duration, why: &str) -> Output {
+    let begin = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if begin.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{why}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// `simulate`'s summary line gave a diverged run's last time as
+/// `0.044000000000000004 s`: it is the last row's CSV time stamp.
+#[test]
+fn the_summary_line_gives_the_last_time_as_the_csv_does() {
+    let dir = temp_dir("careful-last-time");
+    std::fs::write(
+        dir.join("thrown.toml"),
+        "duration = 1.0\noutput_period = 1e-4\n[controller]\nkind = \"none\"\n[initial]\nx3 = 0.3\nx4 = 40.0\n",
+    )
+    .unwrap();
+    let o = spherebot_in(
+        &dir,
+        &["simulate", "--scenario", "thrown.toml", "--out", "o"],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.join("o/trajectory.csv")).unwrap();
+    let last_t = csv.lines().last().unwrap().split(',').next().unwrap();
+    assert_eq!(last_t, "0.044");
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(summary.contains("441 rows, t = 0 to 0.044 s,"), "{summary}");
+}

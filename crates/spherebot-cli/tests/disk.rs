@@ -33,6 +33,50 @@ fn a_trajectory_larger_than_the_free_space_is_refused() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A run that will write more than 100 MB says so before it starts (it
+/// streamed for minutes with no size said): one note with the rows and the
+/// size, before anything else. Here a thrown pendulum ends the run at
+/// once, so the 136 MB announced are never written.
+#[test]
+fn a_large_trajectory_announces_its_size_before_writing() {
+    let dir = temp_dir("announced");
+    std::fs::write(
+        dir.join("thrown.toml"),
+        "duration = 40.0\noutput_period = 1e-4\n[controller]\nkind = \"none\"\n[initial]\nx3 = 0.3\nx4 = 40.0\n",
+    )
+    .unwrap();
+    let out = spherebot_in(
+        &dir,
+        &["simulate", "--scenario", "thrown.toml", "--out", "o"],
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let first = err.lines().next().unwrap_or_default();
+    assert_eq!(
+        first, "note: trajectory.csv: 400001 rows × 340 B = about 136.0 MB",
+        "{err}"
+    );
+    assert!(
+        err.lines()
+            .nth(1)
+            .unwrap_or_default()
+            .starts_with("simulation stopped"),
+        "{err}"
+    );
+    // A small run says nothing of its size.
+    std::fs::write(dir.join("small.toml"), "duration = 0.1\n").unwrap();
+    let out = spherebot_in(
+        &dir,
+        &["simulate", "--scenario", "small.toml", "--out", "s"],
+    );
+    assert!(
+        out.status.success() && stderr(&out).is_empty(),
+        "{}",
+        stderr(&out)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 const SWEEP: &str = r#"
 name = "fits"
 duration = 0.2

@@ -117,11 +117,19 @@ impl std::fmt::Display for Cause {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Cause::NotFinite { .. } => write!(f, "state {} is not finite", self.variable()),
-            Cause::PendulumAngle { value, .. } => write!(
-                f,
-                "{} = {value:.4} rad left (-pi/2, pi/2), where the projection (14) holds",
-                self.variable()
-            ),
+            Cause::PendulumAngle { value, .. } => {
+                // A step can throw the angle far out: 1.9620e16, not 17 digits (or 300).
+                let value = if value.abs() < 1e4 {
+                    format!("{value:.4}")
+                } else {
+                    format!("{value:.4e}")
+                };
+                write!(
+                    f,
+                    "{} = {value} rad left (-pi/2, pi/2), where the projection (14) holds",
+                    self.variable()
+                )
+            }
         }
     }
 }
@@ -183,4 +191,29 @@ pub fn bad_state(x: &State<f64>) -> Option<Cause> {
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One step of a nonsense robot (`shell_mass = 1e-300`) throws ζ to
+    /// -1.96e16 rad: the message gave it in 17 digits, and would give an
+    /// angle of 1e300 in 301.
+    #[test]
+    fn a_far_thrown_pendulum_angle_is_not_printed_in_300_digits() {
+        let at = |value: f64| {
+            Divergence {
+                t: 1e-4,
+                cause: Cause::PendulumAngle { index: 2, value },
+            }
+            .to_string()
+        };
+        let far = at(-1e300);
+        assert!(far.contains("= -1.0000e300 rad left"), "{far}");
+        assert!(far.len() < 200, "{far}");
+        assert!(at(-19620088465067148.0).contains("= -1.9620e16 rad"));
+        // Near the limit, four decimals as before.
+        assert!(at(1.6).contains("x3 (balance pendulum angle ζ) = 1.6000 rad left"));
+    }
 }

@@ -1,8 +1,8 @@
 //! `spherebot reproduce`: sections 4 and 5, every controller under both gain presets.
 
 use crate::common::{
-    check_trajectory_size, diverged_label, preset_used, read_scenario, scenario_from_text, Failure,
-    Outcome, ScenarioFile,
+    check_trajectory_size, diverged_label, preset_used, read_scenario, report, scenario_from_text,
+    Failure, Outcome, ScenarioFile,
 };
 use clap::builder::TypedValueParser;
 use spherebot_core::Preset;
@@ -114,6 +114,21 @@ pub fn run(args: &Args) -> Outcome {
                     .and_then(|p| p.initial_state(&s.initial).map(|_| ()))
                     .map_err(|e| Failure::Error(format!("--plant 3d: {}: {e}", file.name)))?;
             }
+        }
+        // Every run replaces [controller] (see --scenario); the rest of the
+        // file's keys act on every run, or on none.
+        for i in file.scenario.ineffective_keys_in(&file.text) {
+            if !i.key.starts_with("controller.") {
+                report(&format!("note: {}: {i}", file.name));
+            }
+        }
+        let mut lqi = file.scenario.clone();
+        lqi.controller.kind = BEYOND_THE_PAPER[0];
+        if let Some((key, why)) = lqi.lqi_design_problem() {
+            return Err(Failure::Error(format!(
+                "{}: the LQI runs: {key}: {why}",
+                file.name
+            )));
         }
         Ok(file)
     };

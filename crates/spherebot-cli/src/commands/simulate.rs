@@ -57,18 +57,18 @@ pub struct Args {
     pub mcap: bool,
 }
 
-/// Counts the rows written and remembers the time of the last.
+/// Counts the rows written and remembers the index of the last.
 struct Counted<S> {
     inner: S,
     rows: u64,
-    last_t: f64,
+    last: u64,
 }
 
 impl<S: RowSink> RowSink for Counted<S> {
     fn push(&mut self, index: u64, row: &Row) -> Result<(), RunError> {
         self.inner.push(index, row)?;
         self.rows += 1;
-        self.last_t = row.t;
+        self.last = index;
         Ok(())
     }
 }
@@ -102,7 +102,7 @@ pub fn run(args: &Args) -> Outcome {
         let counted = Counted {
             inner: csv,
             rows: 0,
-            last_t: 0.0,
+            last: 0,
         };
         let mcap_name = mcap_path.display().to_string();
         let mcap = match &mut mcap_file {
@@ -126,7 +126,10 @@ pub fn run(args: &Args) -> Outcome {
             m.finish().map_err(run_error)?;
         }
         kept_rows = kept.into_rows();
-        (result, counted.rows, counted.last_t)
+        // The last row's time as its CSV cell says it: 0.044, not 0.044000000000000004.
+        let final_t =
+            spherebot_sim::trajectory::TimeStamp::new(scenario.output_period).at(counted.last);
+        (result, counted.rows, final_t)
     };
     // The hash of the bytes that were run, not of the file as it is now.
     let provenance = file.provenance(scenario, scenario.sensor.seed);

@@ -460,9 +460,9 @@ pub fn run(args: &Args) -> Outcome {
         .map_err(|e| Failure::Error(format!("cannot write {}: {e}", log_path.display())))?;
     spherebot_plot::tune::write_convergence(out.path(), &result.evaluations)
         .map_err(Failure::Error)?;
-    let text = std::fs::read_to_string(&args.scenario)
-        .map_err(|e| Failure::Error(format!("cannot read {}: {e}", args.scenario.display())))?;
-    let mut doc: toml::Table = text
+    // tuned.toml is the text that was tuned, not the file as it is now.
+    let mut doc: toml::Table = sweep
+        .text()
         .parse()
         .map_err(|e| Failure::Error(format!("{}: {e}", args.scenario.display())))?;
     let controller = doc

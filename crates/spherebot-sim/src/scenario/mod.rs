@@ -195,6 +195,57 @@ impl Scenario {
         }
     }
 
+    /// With `kind = "lqi"`, why the LQI cannot be designed from the
+    /// controller's model, `control_period` and `[controller.lqi]` (the run
+    /// would refuse it): the key to blame and the reason, with the values.
+    /// `None` for another controller or a design that succeeds.
+    pub fn lqi_design_problem(&self) -> Option<(&'static str, String)> {
+        use crate::error::shortest;
+        use crate::lqi_design::{design, LqiDesignError};
+        if self.controller.kind != ControllerKind::Lqi {
+            return None;
+        }
+        let model = self.controller.model.unwrap_or(self.robot);
+        let spec = &self.controller.lqi;
+        let error = design(&model, self.control_period, spec).err()?;
+        // Six figures: the defaults are computed (Bryson's 1/0.2² prints as 24.999999999999996).
+        let figure = |x: f64| shortest(format!("{x:.5e}").parse().unwrap_or(x));
+        let channel = |ch: usize| ["balance (Σ_X)", "velocity (Σ_Y)"][ch.min(1)];
+        let weights = |ch: usize| {
+            let w = &spec.weights[ch.min(1)];
+            format!(
+                "state_weights = [{}], torque_weight = {}",
+                w.state.map(figure).join(", "),
+                figure(w.torque)
+            )
+        };
+        Some(match error {
+            LqiDesignError::NoEquilibrium(ch) => (
+                "controller.lqi.design_disturbance",
+                format!(
+                    "the {} channel has no equilibrium under this torque: it exceeds what the pendulum can balance, mp·g·l (got [{}])",
+                    channel(ch),
+                    spec.design_disturbance.map(figure).join(", ")
+                ),
+            ),
+            LqiDesignError::BadWeight(ch) => (
+                "controller.lqi.state_weights",
+                format!(
+                    "the weights must be finite and ≥ 0, the torque weight positive (got {})",
+                    weights(ch)
+                ),
+            ),
+            LqiDesignError::Riccati(ch) => (
+                "controller.lqi",
+                format!(
+                    "no LQI can be designed for the {} channel: the discrete Riccati equation does not converge with these weights (got {}): weights many orders of magnitude apart overflow it",
+                    channel(ch),
+                    weights(ch)
+                ),
+            ),
+        })
+    }
+
     /// The simulation of section 4: the section-4 robot from x1(0) = 0.1 rad,
     /// θ̇d = 0.5 rad/s, Ξx = Ms·g·47/375, the Ξy ramps of ERRATA item 8, 20 s
     /// with RK4 step and control period 1e-4 s, UESMC with the printed gains.

@@ -312,6 +312,26 @@ impl Resolver<'_> {
             }
             s.guidance = Some(self.guidance(g, &s)?);
         }
+        if let Some((key, message)) = s.lqi_design_problem() {
+            // Blame the [controller.lqi] key the file writes, if any.
+            let lqi = doc.controller.as_ref().and_then(|c| c.lqi.as_ref());
+            let written = |k: &'static str| {
+                lqi.and_then(|l| match k {
+                    "controller.lqi.state_weights" => span(&l.state_weights),
+                    "controller.lqi.torque_weight" => span(&l.torque_weight),
+                    _ => span(&l.design_disturbance),
+                })
+                .map(|s| (k, s))
+            };
+            let (key, at) = match key {
+                // The weights as a whole: the first of them the file writes.
+                "controller.lqi" => written("controller.lqi.state_weights")
+                    .or_else(|| written("controller.lqi.torque_weight"))
+                    .map_or((key, None), |(k, s)| (k, Some(s))),
+                _ => (key, written(key).map(|(_, s)| s)),
+            };
+            return self.error(key, at, message);
+        }
         Ok(s)
     }
 
