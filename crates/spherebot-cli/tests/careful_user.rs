@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{repo_file, spherebot_in, stderr, temp_dir};
+use common::{dir_with, repo_file, spherebot_in, stderr, temp_dir};
 use std::io::Write;
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
@@ -234,7 +234,6 @@ fn summary_marks_diverged_runs_and_sets_their_metrics_apart() {
 #[cfg(unix)]
 #[test]
 fn metrics_hash_is_of_the_bytes_that_were_run() {
-    use std::os::unix::ffi::OsStrExt;
     let dir = temp_dir("careful-hash-once");
     let text = "name = \"once\"\nduration = 0.05\n";
     // The hash of the same bytes from a plain file.
@@ -254,34 +253,12 @@ fn metrics_hash_is_of_the_bytes_that_were_run() {
     let expected = hash("plain");
     assert!(expected.is_string(), "{expected}");
 
-    let fifo = dir.join("pipe.toml");
-    let c = std::ffi::CString::new(fifo.as_os_str().as_bytes()).unwrap();
-    // SAFETY: a valid NUL-terminated path.
-    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
-    let mut child = common::binary()
-        .args(["simulate", "--scenario", "pipe.toml", "--out", "piped"])
-        .current_dir(&dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Opening for writing waits for the reader; one write, then EOF.
-    std::fs::OpenOptions::new()
-        .write(true)
-        .open(&fifo)
-        .unwrap()
-        .write_all(text.as_bytes())
-        .unwrap();
-    let begin = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if begin.elapsed() > Duration::from_secs(30) {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("simulate waited for a second read of its scenario");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let o = child.wait_with_output().unwrap();
+    let o = from_a_pipe(
+        &dir,
+        "simulate --scenario pipe.toml --out piped",
+        text,
+        "simulate waited for a second read of its scenario",
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(hash("piped"), expected);
 }
@@ -477,6 +454,11 @@ fn sweep_scatter_metric_is_the_users_choice() {
     assert_one_line_error(&bad, &["--scatter nope"]);
 }
 
+/// Runs `spherebot` in `dir` with the words of `line`.
+fn run_line(dir: &std::path::Path, line: &str) -> Output {
+    spherebot_in(dir, &line.split_whitespace().collect::<Vec<_>>())
+}
+
 /// An LQI whose Riccati equation cannot be solved used to pass `check` and
 /// then stop `simulate` with `controller configuration: \`controller.lqi\`
 /// is out of range`: no line, no weights, no reason. It is refused before
@@ -497,42 +479,19 @@ fn an_lqi_that_cannot_be_designed_is_refused_naming_its_weights() {
     );
     assert!(!stderr(&o).contains("out of range"), "{}", stderr(&o));
     // The controller chosen on the command line is checked too.
-    let dir = temp_dir("careful-lqi");
-    std::fs::write(
-        dir.join("w.toml"),
+    let dir = dir_with(
+        "careful-lqi",
+        "w.toml",
         "name = \"w\"\nduration = 0.05\n[controller.lqi]\nstate_weights = [1e300, 1, 1, 1, 1]\n",
-    )
-    .unwrap();
-    let o = spherebot_in(
-        &dir,
-        &[
-            "simulate",
-            "--scenario",
-            "w.toml",
-            "--controller",
-            "lqi",
-            "--out",
-            "o",
-        ],
     );
+    let o = run_line(&dir, "simulate --scenario w.toml --controller lqi --out o");
     assert_one_line_error(
         &o,
         &["--controller lqi", "state_weights = [1e300, 1, 1, 1, 1]"],
     );
     assert!(!dir.join("o/metrics.json").exists());
     // reproduce runs an LQI on every base scenario: refused before its runs.
-    let o = spherebot_in(
-        &dir,
-        &[
-            "reproduce",
-            "--scenario",
-            "w.toml",
-            "--duration",
-            "0.05",
-            "--out",
-            "r",
-        ],
-    );
+    let o = run_line(&dir, "reproduce --scenario w.toml --duration 0.05 --out r");
     assert_one_line_error(&o, &["w.toml: the LQI runs", "state_weights"]);
     assert!(!dir.join("r/summary.md").exists());
 }
@@ -542,24 +501,12 @@ fn an_lqi_that_cannot_be_designed_is_refused_naming_its_weights() {
 /// the 3D plant's keys on the decoupled plant are the user's).
 #[test]
 fn reproduce_names_the_keys_of_its_scenario_that_have_no_effect() {
-    let dir = temp_dir("careful-reproduce-notes");
-    std::fs::write(
-        dir.join("r.toml"),
+    let dir = dir_with(
+        "careful-reproduce-notes",
+        "r.toml",
         "name = \"r\"\n[estimation]\ngyro_noise = 0.01\n[robot.inertia]\nyoke_mass = 0.1\n",
-    )
-    .unwrap();
-    let o = spherebot_in(
-        &dir,
-        &[
-            "reproduce",
-            "--scenario",
-            "r.toml",
-            "--duration",
-            "0.05",
-            "--out",
-            "r",
-        ],
     );
+    let o = run_line(&dir, "reproduce --scenario r.toml --duration 0.05 --out r");
     assert!(o.status.success(), "{}", stderr(&o));
     let n = notes(&o).join("\n");
     assert!(
@@ -568,19 +515,9 @@ fn reproduce_names_the_keys_of_its_scenario_that_have_no_effect() {
         "{n}"
     );
     // On the 3D plant the inertia acts: no note for it.
-    let o = spherebot_in(
+    let o = run_line(
         &dir,
-        &[
-            "reproduce",
-            "--scenario",
-            "r.toml",
-            "--plant",
-            "3d",
-            "--duration",
-            "0.05",
-            "--out",
-            "r3",
-        ],
+        "reproduce --scenario r.toml --plant 3d --duration 0.05 --out r3",
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let n = notes(&o).join("\n");
@@ -592,27 +529,14 @@ fn reproduce_names_the_keys_of_its_scenario_that_have_no_effect() {
 /// option, as `simulate` and `check` do.
 #[test]
 fn a_sweep_names_the_gains_option_not_a_key_the_file_lacks() {
-    let dir = temp_dir("careful-sweep-gains-note");
-    std::fs::write(
-        dir.join("s.toml"),
+    let dir = dir_with(
+        "careful-sweep-gains-note",
+        "s.toml",
         "duration = 0.05\n[sweep]\n\"robot.shell_mass\" = { uniform = [2.4, 3.6] }\n",
-    )
-    .unwrap();
-    let o = spherebot_in(
+    );
+    let o = run_line(
         &dir,
-        &[
-            "sweep",
-            "--scenario",
-            "s.toml",
-            "--runs",
-            "2",
-            "--controller",
-            "nnsmc",
-            "--gains",
-            "robust",
-            "--out",
-            "o",
-        ],
+        "sweep --scenario s.toml --runs 2 --controller nnsmc --gains robust --out o",
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let n = notes(&o);
@@ -629,42 +553,13 @@ fn a_sweep_names_the_gains_option_not_a_key_the_file_lacks() {
 #[cfg(unix)]
 #[test]
 fn tune_reads_its_scenario_once() {
-    use std::os::unix::ffi::OsStrExt;
     let dir = temp_dir("careful-tune-once");
     let text = "name = \"once\"\nduration = 0.05\n[sweep]\n\"robot.shell_mass\" = { uniform = [2.4, 3.6] }\n";
-    let fifo = dir.join("pipe.toml");
-    let c = std::ffi::CString::new(fifo.as_os_str().as_bytes()).unwrap();
-    // SAFETY: a valid NUL-terminated path.
-    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
-    let child = common::binary()
-        .args([
-            "tune",
-            "--scenario",
-            "pipe.toml",
-            "--tune",
-            "k2=1:1:10",
-            "--runs",
-            "2",
-            "--iterations",
-            "1",
-            "--out",
-            "t",
-        ])
-        .current_dir(&dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::fs::OpenOptions::new()
-        .write(true)
-        .open(&fifo)
-        .unwrap()
-        .write_all(text.as_bytes())
-        .unwrap();
-    let o = wait_at_most(
-        child,
-        Duration::from_secs(120),
-        "tune waited for a second read",
+    let o = from_a_pipe(
+        &dir,
+        "tune --scenario pipe.toml --tune k2=1:1:10 --runs 2 --iterations 1 --out t",
+        text,
+        "tune waited for a second read of its scenario",
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let tuned = std::fs::read_to_string(dir.join("t/tuned.toml")).unwrap();
@@ -674,12 +569,33 @@ fn tune_reads_its_scenario_once() {
     );
 }
 
-/// The output of `child`, which must end within `limit` (else it is killed
-/// and the test fails with `why`).
-fn wait_at_most(mut child: std::process::Child, limit: Duration, why: &str) -> Output {
+/// Runs the words of `line` in `dir` with `pipe.toml` a named pipe that
+/// gives `text` once; the command must end within 120 s (else it is killed
+/// and the test fails with `why`: it waited for a second read).
+#[cfg(unix)]
+fn from_a_pipe(dir: &std::path::Path, line: &str, text: &str, why: &str) -> Output {
+    use std::os::unix::ffi::OsStrExt;
+    let fifo = dir.join("pipe.toml");
+    let c = std::ffi::CString::new(fifo.as_os_str().as_bytes()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let mut child = common::binary()
+        .args(line.split_whitespace())
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Opening for writing waits for the reader; one write, then EOF.
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&fifo)
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
     let begin = Instant::now();
     while child.try_wait().unwrap().is_none() {
-        if begin.elapsed() > limit {
+        if begin.elapsed() > Duration::from_secs(120) {
             let _ = child.kill();
             let _ = child.wait();
             panic!("{why}");
@@ -693,16 +609,12 @@ fn wait_at_most(mut child: std::process::Child, limit: Duration, why: &str) -> O
 /// `0.044000000000000004 s`: it is the last row's CSV time stamp.
 #[test]
 fn the_summary_line_gives_the_last_time_as_the_csv_does() {
-    let dir = temp_dir("careful-last-time");
-    std::fs::write(
-        dir.join("thrown.toml"),
+    let dir = dir_with(
+        "careful-last-time",
+        "thrown.toml",
         "duration = 1.0\noutput_period = 1e-4\n[controller]\nkind = \"none\"\n[initial]\nx3 = 0.3\nx4 = 40.0\n",
-    )
-    .unwrap();
-    let o = spherebot_in(
-        &dir,
-        &["simulate", "--scenario", "thrown.toml", "--out", "o"],
     );
+    let o = run_line(&dir, "simulate --scenario thrown.toml --out o");
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let csv = std::fs::read_to_string(dir.join("o/trajectory.csv")).unwrap();
     let last_t = csv.lines().last().unwrap().split(',').next().unwrap();

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{binary, partial_files, spherebot_in, stderr, temp_dir};
+use common::{binary, dir_with, partial_files, spherebot_in, stderr, temp_dir};
 
 /// 10⁵ s with a row every step: 10⁹ rows, about 340 GB. It used to stream
 /// for hours into a disk that could not hold it, with no size said: it is
@@ -39,12 +39,7 @@ fn a_trajectory_larger_than_the_free_space_is_refused() {
 /// once, so the 136 MB announced are never written.
 #[test]
 fn a_large_trajectory_announces_its_size_before_writing() {
-    let dir = temp_dir("announced");
-    std::fs::write(
-        dir.join("thrown.toml"),
-        "duration = 40.0\noutput_period = 1e-4\n[controller]\nkind = \"none\"\n[initial]\nx3 = 0.3\nx4 = 40.0\n",
-    )
-    .unwrap();
+    let dir = dir_with("announced", "thrown.toml", "duration = 40.0\noutput_period = 1e-4\n[controller]\nkind = \"none\"\n[initial]\nx3 = 0.3\nx4 = 40.0\n");
     let out = spherebot_in(
         &dir,
         &["simulate", "--scenario", "thrown.toml", "--out", "o"],

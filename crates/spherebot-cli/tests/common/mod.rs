@@ -33,6 +33,13 @@ pub fn temp_dir(stem: &str) -> PathBuf {
     dir
 }
 
+/// A fresh, created directory holding one file `name` with `text`.
+pub fn dir_with(stem: &str, name: &str, text: &str) -> PathBuf {
+    let dir = temp_dir(stem);
+    std::fs::write(dir.join(name), text).unwrap();
+    dir
+}
+
 /// The binary under test.
 pub fn binary() -> Command {
     Command::new(env!("CARGO_BIN_EXE_spherebot"))
