@@ -6,6 +6,8 @@
 //! new dependency; the scanner is tested on a made-up crate with known
 //! cycles first.
 
+mod common;
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -279,24 +281,6 @@ fn no_module_cycles_in_the_workspace() {
     assert!(all.is_empty(), "module cycles:\n{}", all.join("\n"));
 }
 
-/// The dependencies a crate's Cargo.toml names in `[dependencies]` (not
-/// dev-dependencies), by package name.
-fn dependencies(manifest: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(manifest).unwrap();
-    let mut inside = false;
-    let mut out = Vec::new();
-    for line in text.lines().map(str::trim) {
-        if line.starts_with('[') {
-            inside = line == "[dependencies]";
-        } else if inside {
-            if let Some((name, _)) = line.split_once('=') {
-                out.push(name.trim().to_string());
-            }
-        }
-    }
-    out
-}
-
 /// The engine knows nothing of the lab (sweeps, tuning, the paper's
 /// comparisons): spherebot-sim does not depend on spherebot-lab, nor does
 /// the SITL, which drives the engine only.
@@ -306,7 +290,7 @@ fn the_engine_and_the_sitl_do_not_depend_on_the_lab() {
         "crates/spherebot-sim/Cargo.toml",
         "embedded/sitl/Cargo.toml",
     ] {
-        let deps = dependencies(&workspace().join(manifest));
+        let deps = common::dependencies(&workspace().join(manifest));
         assert!(
             deps.iter().any(|d| d == "spherebot-core"),
             "{manifest}: {deps:?}"

@@ -46,3 +46,21 @@ pub fn temp_dir(stem: &str) -> PathBuf {
 /// Section 4's disturbance at t = 0: Ξx = Ms·g·47/375 (ERRATA, "Section 4
 /// facts"), Ξy = 0.5 N·m (ERRATA item 8).
 pub const SECTION4_DISTURBANCE: [f64; 2] = [3.0 * 9.81 * 47.0 / 375.0, 0.5];
+
+/// The dependencies a crate's Cargo.toml names in `[dependencies]` (not
+/// dev-dependencies), by package name.
+pub fn dependencies(manifest: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(manifest).unwrap();
+    let mut inside = false;
+    let mut out = Vec::new();
+    for line in text.lines().map(str::trim) {
+        if line.starts_with('[') {
+            inside = line == "[dependencies]";
+        } else if inside {
+            if let Some((name, _)) = line.split_once('=') {
+                out.push(name.trim().to_string());
+            }
+        }
+    }
+    out
+}
