@@ -622,3 +622,40 @@ fn the_summary_line_gives_the_last_time_as_the_csv_does() {
     let summary = String::from_utf8_lossy(&o.stdout);
     assert!(summary.contains("441 rows, t = 0 to 0.044 s,"), "{summary}");
 }
+
+/// The sweep's and the tuning's messages printed 1e300 in 301 digits
+/// (`uniform = [3000…000, …]`, `got 1 in [1000…000, …]`).
+#[test]
+fn sweep_and_tune_messages_print_no_300_digits() {
+    for (distribution, got) in [
+        ("uniform = [3e300, 1e300]", "(got uniform = [3e300, 1e300])"),
+        (
+            "normal = [1e300, 1e300]",
+            "the scenario rejects the value -5e300",
+        ),
+        // A float written for an integer stays a float in the message.
+        (
+            "integer = [2.0, 3.0]",
+            "two integers (got integer = [2.0, 3.0])",
+        ),
+    ] {
+        let dir = dir_with(
+            "careful-sweep-digits",
+            "s.toml",
+            &format!("duration = 0.05\n[sweep]\n\"robot.shell_mass\" = {{ {distribution} }}\n"),
+        );
+        let o = run_line(&dir, "sweep --scenario s.toml --runs 2 --out o");
+        assert_one_line_error(&o, &[got]);
+        assert!(stderr(&o).len() < 300, "{}", stderr(&o));
+    }
+    let dir = dir_with(
+        "careful-tune-digits",
+        "s.toml",
+        "duration = 0.05\n[sweep]\n\"robot.shell_mass\" = { uniform = [2.4, 3.6] }\n",
+    );
+    let o = run_line(
+        &dir,
+        "tune --scenario s.toml --tune k2=1:1e308:1e308 --runs 2 --out t",
+    );
+    assert_one_line_error(&o, &["tune.k2", "(got 1 in [1e308, 1e308])"]);
+}

@@ -20,6 +20,7 @@
 
 use argmin::core::{CostFunction, Error, Executor, State};
 use argmin::solver::neldermead::NelderMead;
+use spherebot_sim::error::shortest;
 use std::cell::RefCell;
 
 /// One gain to tune.
@@ -236,7 +237,10 @@ pub fn validate(gains: &[TunedGain]) -> Result<(), String> {
         if !ok {
             return Err(format!(
                 "tune.{}: needs 0 < lower <= start <= upper, finite (got {} in [{}, {}])",
-                g.name, g.start, g.lower, g.upper
+                g.name,
+                shortest(g.start),
+                shortest(g.lower),
+                shortest(g.upper)
             ));
         }
         if gains[..i].iter().any(|h| h.name == g.name) {
@@ -382,7 +386,10 @@ pub fn tune(
 ) -> Result<TuneResult, String> {
     validate(gains)?;
     if !(spread.is_finite() && spread > 1.0) {
-        return Err(format!("tune: spread must be > 1 (got {spread})"));
+        return Err(format!(
+            "tune: spread must be > 1 (got {})",
+            shortest(spread)
+        ));
     }
     let start: Vec<f64> = gains.iter().map(|g| g.start.ln()).collect();
     let mut simplex = vec![start.clone()];

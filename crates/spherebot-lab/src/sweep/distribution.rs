@@ -2,6 +2,7 @@
 //! values that stand for its support when a sweep is checked.
 
 use super::error::SweepError;
+use spherebot_sim::error::shortest;
 use spherebot_sim::rng::Xoshiro256;
 use toml::Value;
 
@@ -98,8 +99,10 @@ impl Distribution {
     /// As written in the file, e.g. `uniform = [2.4, 3.6]`.
     pub fn describe(&self) -> String {
         match self {
-            Self::Uniform { lo, hi } => format!("uniform = [{lo}, {hi}]"),
-            Self::Normal { mean, std } => format!("normal = [{mean}, {std}]"),
+            Self::Uniform { lo, hi } => format!("uniform = [{}, {}]", shortest(*lo), shortest(*hi)),
+            Self::Normal { mean, std } => {
+                format!("normal = [{}, {}]", shortest(*mean), shortest(*std))
+            }
             Self::Integer { lo, hi } => format!("integer = [{lo}, {hi}]"),
             Self::Choice(values) => format!(
                 "choice = [{}]",
@@ -151,7 +154,8 @@ impl Distribution {
                 let (lo, hi) = pair("lo, hi")?;
                 if lo > hi {
                     return err(format!(
-                        "uniform: lo must not exceed hi (got uniform = [{lo}, {hi}])"
+                        "uniform: lo must not exceed hi (got {})",
+                        Self::Uniform { lo, hi }.describe()
                     ));
                 }
                 Ok(Self::Uniform { lo, hi })
@@ -160,7 +164,8 @@ impl Distribution {
                 let (mean, std) = pair("mean, std")?;
                 if std < 0.0 {
                     return err(format!(
-                        "normal: std must not be negative (got normal = [{mean}, {std}])"
+                        "normal: std must not be negative (got {})",
+                        Self::Normal { mean, std }.describe()
                     ));
                 }
                 Ok(Self::Normal { mean, std })
@@ -205,10 +210,41 @@ impl Distribution {
     }
 }
 
-/// A TOML value on one line, as in an inline table.
+/// A TOML value on one line, as in an inline table; a float in its
+/// shortest form (`1e300`, not 301 digits).
 pub(super) fn inline(v: &Value) -> String {
-    v.to_string()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
+    match v {
+        // A float stays one (`2.0`), so that "two integers (got [2.0, 3.0])" reads right.
+        Value::Float(x) if x.is_finite() => {
+            let text = shortest(*x);
+            if text.contains(['.', 'e']) {
+                text
+            } else {
+                text + ".0"
+            }
+        }
+        Value::Array(a) => format!("[{}]", a.iter().map(inline).collect::<Vec<_>>().join(", ")),
+        Value::Table(t) => format!(
+            "{{ {} }}",
+            t.iter()
+                .map(|(k, v)| {
+                    let bare = k
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+                    let key = if bare && !k.is_empty() {
+                        k.clone()
+                    } else {
+                        Value::from(k.as_str()).to_string()
+                    };
+                    format!("{key} = {}", inline(v))
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        other => other
+            .to_string()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" "),
+    }
 }
