@@ -12,7 +12,7 @@ use num_traits::{Float, FloatConst};
 /// Code written against `Lane` runs unchanged on `f32`/`f64` (where the mask
 /// is a `bool` and [`Lane::select`]/[`Lane::choose`] are an `if`, so the
 /// scalar and AVR code keeps its branches) and, with the feature `lanes`, on
-/// `wide::f64x4`: four runs of the simulator stepped at once
+/// `wide::f64x4` and `wide::f64x8`: four or eight runs of the simulator stepped at once
 /// (docs/PERFORMANCE.md). A branch on a value becomes a `select` of both
 /// sides, or a [`Lane::choose`] that computes only the side(s) some lane takes.
 pub trait Lane:
@@ -293,69 +293,79 @@ macro_rules! scalar_lane {
 scalar_lane!(f64);
 scalar_lane!(f32);
 
-/// Four `f64` runs in SIMD lanes (`wide`'s portable vectors: AVX where the
-/// build enables it, else two SSE2 halves). Its transcendentals are
+/// [`Lane`] for `wide`'s `f64` vectors: four or eight runs of the
+/// simulator in SIMD lanes (`wide`'s portable vectors: AVX or AVX-512 where
+/// the build enables it, else SSE2 halves). Their transcendentals are
 /// `wide`'s polynomials, which differ from the scalar ones in the last bits.
 #[cfg(feature = "lanes")]
-impl Lane for wide::f64x4 {
-    type Mask = wide::f64x4;
-    #[inline(always)]
-    fn splat(value: f64) -> Self {
-        wide::f64x4::splat(value)
-    }
-    #[inline(always)]
-    fn sin_cos_each(self) -> (Self, Self) {
-        self.sin_cos()
-    }
-    #[inline(always)]
-    fn asin_each(self) -> Self {
-        self.asin()
-    }
-    #[inline(always)]
-    fn exp_each(self) -> Self {
-        self.exp()
-    }
-    #[inline(always)]
-    fn sqrt_each(self) -> Self {
-        self.sqrt()
-    }
-    #[inline(always)]
-    fn abs_each(self) -> Self {
-        self.abs()
-    }
-    #[inline(always)]
-    fn lt_mask(self, other: Self) -> Self {
-        self.simd_lt(other)
-    }
-    #[inline(always)]
-    fn le_mask(self, other: Self) -> Self {
-        self.simd_le(other)
-    }
-    #[inline(always)]
-    fn gt_mask(self, other: Self) -> Self {
-        self.simd_gt(other)
-    }
-    #[inline(always)]
-    fn ge_mask(self, other: Self) -> Self {
-        self.simd_ge(other)
-    }
-    #[inline(always)]
-    fn nan_mask(self) -> Self {
-        self.is_nan()
-    }
-    #[inline(always)]
-    fn select(mask: Self, if_true: Self, if_false: Self) -> Self {
-        mask.select(if_true, if_false)
-    }
-    #[inline(always)]
-    fn all(mask: Self) -> bool {
-        mask.all()
-    }
-    #[inline(always)]
-    fn any(mask: Self) -> bool {
-        mask.any()
-    }
+macro_rules! wide_lane {
+    ($t:ty) => {
+        impl Lane for $t {
+            type Mask = $t;
+            #[inline(always)]
+            fn splat(value: f64) -> Self {
+                <$t>::splat(value)
+            }
+            #[inline(always)]
+            fn sin_cos_each(self) -> (Self, Self) {
+                self.sin_cos()
+            }
+            #[inline(always)]
+            fn asin_each(self) -> Self {
+                self.asin()
+            }
+            #[inline(always)]
+            fn exp_each(self) -> Self {
+                self.exp()
+            }
+            #[inline(always)]
+            fn sqrt_each(self) -> Self {
+                self.sqrt()
+            }
+            #[inline(always)]
+            fn abs_each(self) -> Self {
+                self.abs()
+            }
+            #[inline(always)]
+            fn lt_mask(self, other: Self) -> Self {
+                self.simd_lt(other)
+            }
+            #[inline(always)]
+            fn le_mask(self, other: Self) -> Self {
+                self.simd_le(other)
+            }
+            #[inline(always)]
+            fn gt_mask(self, other: Self) -> Self {
+                self.simd_gt(other)
+            }
+            #[inline(always)]
+            fn ge_mask(self, other: Self) -> Self {
+                self.simd_ge(other)
+            }
+            #[inline(always)]
+            fn nan_mask(self) -> Self {
+                self.is_nan()
+            }
+            #[inline(always)]
+            fn select(mask: Self, if_true: Self, if_false: Self) -> Self {
+                mask.select(if_true, if_false)
+            }
+            #[inline(always)]
+            fn all(mask: Self) -> bool {
+                mask.all()
+            }
+            #[inline(always)]
+            fn any(mask: Self) -> bool {
+                mask.any()
+            }
+        }
+    };
 }
+
+#[cfg(feature = "lanes")]
+wide_lane!(wide::f64x4);
+#[cfg(feature = "lanes")]
+wide_lane!(wide::f64x8);
 
 /// avr-libc's `libm.a`, where `double` is a 32-bit float.
 #[cfg(feature = "avr-libc")]

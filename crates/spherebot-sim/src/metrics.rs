@@ -146,7 +146,7 @@ pub const GUIDANCE_SETTLE: f64 = 15.0;
 
 /// What [`Accumulator`] keeps of a guided run.
 #[derive(Clone, Copy, Debug, Default)]
-struct GuidanceAccumulator {
+pub(crate) struct GuidanceAccumulator {
     samples: u64,
     cross_track_square: f64,
     heading_error_square: f64,
@@ -157,7 +157,7 @@ struct GuidanceAccumulator {
 
 /// What [`Accumulator`] keeps of the path.
 #[derive(Clone, Copy, Debug)]
-struct PathAccumulator {
+pub(crate) struct PathAccumulator {
     start: [f64; 2],
     last: [f64; 2],
     length: f64,
@@ -386,7 +386,7 @@ pub const METRIC_NAMES: [&str; 28] = [
 /// ∫|v| dt by the trapezoid rule over samples that arrive one by one.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Iae {
-    last: Option<(f64, f64)>,
+    pub(crate) last: Option<(f64, f64)>,
     /// The integral so far.
     pub value: f64,
 }
@@ -406,8 +406,8 @@ impl Iae {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Settle {
     /// Time of the first sample inside the band after the last one outside.
-    entered: Option<f64>,
-    outside_now: bool,
+    pub(crate) entered: Option<f64>,
+    pub(crate) outside_now: bool,
 }
 
 impl Settle {
@@ -435,31 +435,31 @@ impl Settle {
 /// Builds [`Metrics`] from the rows of every integration step.
 #[derive(Clone, Debug)]
 pub struct Accumulator {
-    has_estimate: bool,
-    start: Option<f64>,
-    last: Option<Row>,
-    iae_x1: Iae,
-    x1_range: (f64, f64),
-    settle_x1: Settle,
-    iae_e6: Iae,
-    iae_e6_after: Iae,
+    pub(crate) has_estimate: bool,
+    pub(crate) start: Option<f64>,
+    pub(crate) last: Option<Row>,
+    pub(crate) iae_x1: Iae,
+    pub(crate) x1_range: (f64, f64),
+    pub(crate) settle_x1: Settle,
+    pub(crate) iae_e6: Iae,
+    pub(crate) iae_e6_after: Iae,
     /// max |e6| since 6 s; None until a sample at t ≥ 6 s.
-    max_e6_after: Option<f64>,
-    settle_e6: Settle,
-    iae_x3: Iae,
-    iae_x7: Iae,
-    iae_xi: [Iae; 2],
-    max_xi_y: f64,
-    max_tau: [f64; 2],
-    tv_tau: [f64; 2],
+    pub(crate) max_e6_after: Option<f64>,
+    pub(crate) settle_e6: Settle,
+    pub(crate) iae_x3: Iae,
+    pub(crate) iae_x7: Iae,
+    pub(crate) iae_xi: [Iae; 2],
+    pub(crate) max_xi_y: f64,
+    pub(crate) max_tau: [f64; 2],
+    pub(crate) tv_tau: [f64; 2],
     /// t0 of the obstacle metrics, and x1(t0), the peak and the dip once seen.
-    event: Option<f64>,
+    pub(crate) event: Option<f64>,
     /// (x1(t0), x2(t0)).
-    event_x1: Option<(f64, f64)>,
-    event_peak: f64,
-    event_dip: f64,
-    path: Option<PathAccumulator>,
-    guidance: Option<GuidanceAccumulator>,
+    pub(crate) event_x1: Option<(f64, f64)>,
+    pub(crate) event_peak: f64,
+    pub(crate) event_dip: f64,
+    pub(crate) path: Option<PathAccumulator>,
+    pub(crate) guidance: Option<GuidanceAccumulator>,
 }
 
 impl Accumulator {

@@ -58,7 +58,7 @@ pub struct Args {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,
 
-    /// The engine: batch (four runs at a time in SIMD lanes; a scenario it
+    /// The engine: batch (eight runs at a time in SIMD lanes; a scenario it
     /// does not cover runs on the scalar engine, said once on stderr) or
     /// scalar (one run at a time). docs/PERFORMANCE.md compares them.
     #[arg(long, value_name = "ENGINE", value_parser = Engine::parse, default_value = "batch")]
