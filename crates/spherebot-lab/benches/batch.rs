@@ -1,7 +1,8 @@
 //! The batch engine against the scalar one (criterion): a sweep of
 //! `scenarios/robustness.toml` with the robust preset (200 Hz loop, MPU6050
 //! sensor, ±20 % robots), 32 runs of 0.5 s (5 001 RK4 steps each), on rayon
-//! pools of 1 and 2 threads.
+//! pools of 1 and 2 threads; and the scaling with the number of runs
+//! (10² and 10³ runs of 0.1 s, 1 001 steps each).
 //!
 //! `cargo bench -p spherebot-lab --bench batch`; the runs/s, the ns per
 //! run-step and the ratio batch / scalar are printed at the end.
@@ -16,16 +17,24 @@ use std::time::{Duration, Instant};
 const RUNS: u64 = 32;
 const DURATION: f64 = 0.5;
 
-fn robustness() -> Sweep {
+fn robustness_of(duration: f64) -> Sweep {
     let text = include_str!("../../../scenarios/robustness.toml")
-        .replace("duration = 20.0", &format!("duration = {DURATION}"))
+        .replace("duration = 20.0", &format!("duration = {duration}"))
         .replace("gains = \"corrected\"", "gains = \"robust\"");
     Sweep::from_toml_str(&text).expect("the bench scenario is valid")
 }
 
-fn sweep_on(engine: Engine, pool: &rayon::ThreadPool, sweep: &Sweep) -> SweepResult {
+fn robustness() -> Sweep {
+    robustness_of(DURATION)
+}
+
+fn sweep_runs(engine: Engine, pool: &rayon::ThreadPool, sweep: &Sweep, runs: u64) -> SweepResult {
     let stop = AtomicBool::new(false);
-    pool.install(|| run_sweep_on(engine, sweep, RUNS, 1, &stop, &|_| {}, &|_| {}))
+    pool.install(|| run_sweep_on(engine, sweep, runs, 1, &stop, &|_| {}, &|_| {}))
+}
+
+fn sweep_on(engine: Engine, pool: &rayon::ThreadPool, sweep: &Sweep) -> SweepResult {
+    sweep_runs(engine, pool, sweep, RUNS)
 }
 
 fn pools() -> Vec<(usize, rayon::ThreadPool)> {
@@ -83,5 +92,48 @@ fn engines(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, engines);
+/// Runs/s against the number of runs and threads, both engines: 10² and
+/// 10³ runs of 0.1 s (the fixed cost of a sweep spread over more runs).
+fn scaling(c: &mut Criterion) {
+    let duration = 0.1;
+    let sweep = robustness_of(duration);
+    let pools = pools();
+    let mut g = c.benchmark_group("robustness_0.1s_scaling");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(10));
+    for runs in [100u64, 1000] {
+        for engine in [Engine::Scalar, Engine::Batch] {
+            for (n, pool) in &pools {
+                let name = format!("{engine:?}_runs_{runs}_threads_{n}").to_lowercase();
+                g.bench_function(name, |b| {
+                    b.iter(|| black_box(sweep_runs(engine, pool, &sweep, runs)))
+                });
+            }
+        }
+    }
+    g.finish();
+    let steps_per_run = (duration / 1e-4_f64).round() + 1.0;
+    for runs in [100u64, 1000] {
+        for (n, pool) in &pools {
+            for engine in [Engine::Scalar, Engine::Batch] {
+                let mut times: Vec<f64> = (0..3)
+                    .map(|_| {
+                        let start = Instant::now();
+                        black_box(sweep_runs(engine, pool, &sweep, runs));
+                        start.elapsed().as_secs_f64()
+                    })
+                    .collect();
+                times.sort_by(f64::total_cmp);
+                let t = times[1];
+                println!(
+                    "{engine:?}, {runs} runs, {n} thread(s): {:.0} runs/s, {:.0} ns/run-step",
+                    runs as f64 / t,
+                    t / (runs as f64 * steps_per_run) * 1e9
+                );
+            }
+        }
+    }
+}
+
+criterion_group!(benches, engines, scaling);
 criterion_main!(benches);

@@ -67,8 +67,8 @@ fn spread(
 #[test]
 fn batch_metrics_equal_the_scalar_ones_for_the_robust_preset() {
     let sweep = robustness(2.0);
-    // 10 runs: two full batches of four and a part-filled one.
-    let list = scenarios(&sweep, 10);
+    // 20 runs: two full batches of eight and a part-filled one.
+    let list = scenarios(&sweep, 20);
     assert!(list.iter().all(|s| unsupported(s).is_none()));
     let refs: Vec<&Scenario> = list.iter().collect();
     let batch = run_batch(&refs);
@@ -109,4 +109,42 @@ fn lanes_refill_with_runs_of_other_lengths_and_divergences() {
         assert!(rel < 1e-6, "{key}: relative difference {rel:e}");
     }
     assert!(batch[2].as_ref().unwrap().log.diverged.is_some());
+}
+
+/// Section 5's task with every part the lanes read per step moving: torque
+/// pulses (read per lane, and the obstacle metrics), the actuator's torque
+/// and slew limits, a computation delay of 2 ms (the torque due between
+/// samples), a ramped velocity setpoint and a ramped Ξy (segments per
+/// lane), on ±20 % robots with the robust preset: the same metrics as the
+/// scalar engine within 1e-7 relative.
+#[test]
+fn batch_follows_pulses_limits_delays_and_ramps() {
+    let text = include_str!("../../../scenarios/paper-section-5.toml")
+        .replace("duration = 28.0", "duration = 1.6")
+        .replace("start = 20.0", "start = 0.5")
+        .replace("start = 20.3", "start = 0.8")
+        .replace("velocity = 0.5           # θ̇d", "velocity = [[0.0, 0.3], [0.4, 0.3], [0.9, 0.6]] # θ̇d")
+        .replace(
+            "rolling_friction = [[0.0, 0.5]]",
+            "rolling_friction = [[0.0, 0.5], [0.2, 0.5], [0.6, 1.0]]",
+        )
+        .replace("gains = \"corrected\"", "gains = \"robust\"\ncomputation_delay = 0.002")
+        + "\n[sweep]\n\"robot.pendulum_mass\" = { uniform = [6.4, 9.6] }\n\"robot.shell_radius\" = { uniform = [0.14, 0.21] }\n";
+    let sweep = Sweep::from_toml_str(&text).unwrap();
+    let list = scenarios(&sweep, 11);
+    assert!(list.iter().all(|s| unsupported(s).is_none()));
+    assert!(list
+        .iter()
+        .all(|s| !s.pulses.is_empty() && s.controller.computation_delay > 0.0));
+    let refs: Vec<&Scenario> = list.iter().collect();
+    let batch = run_batch(&refs);
+    for (s, b) in list.iter().zip(&batch) {
+        let scalar = run_scenario::<f64>(s, &mut NoRows).unwrap();
+        let b = b.as_ref().unwrap();
+        assert_eq!(b.log.diverged, scalar.log.diverged);
+        assert_eq!(b.log.faults, scalar.log.faults);
+        assert!(scalar.metrics.obstacle_x1_peak.is_some());
+        let (rel, key) = spread(&b.metrics, &scalar.metrics);
+        assert!(rel < 1e-7, "{key}: relative difference {rel:e}");
+    }
 }
