@@ -659,3 +659,24 @@ fn sweep_and_tune_messages_print_no_300_digits() {
     );
     assert_one_line_error(&o, &["tune.k2", "(got 1 in [1e308, 1e308])"]);
 }
+
+/// `min-rate` and `reproduce` gave the step in full (`0.000…0001`, 300
+/// digits for a step of 1e-300), and `min-rate` its upper bound only in steps.
+#[test]
+fn min_rate_and_reproduce_give_their_ranges_short() {
+    let dir = dir_with(
+        "careful-ranges",
+        "tiny.toml",
+        "name = \"tiny\"\nduration = 1e-296\nstep = 1e-300\ncontrol_period = 1e-300\noutput_period = 1e-300\n",
+    );
+    let o = run_line(&dir, "min-rate --scenario tiny.toml --max-period 1");
+    assert_one_line_error(
+        &o,
+        &["between the step 1e-300 s and 10^7 steps, 1e-293 s (got 1)"],
+    );
+    let o = run_line(
+        &dir,
+        "reproduce --scenario tiny.toml --duration 1e-310 --out r",
+    );
+    assert_one_line_error(&o, &["at least the step 1e-300 s (got 1e-310)"]);
+}

@@ -3,6 +3,7 @@
 use crate::common::{controller_kind, gain_preset, load_scenario, run_error, Failure, Outcome};
 use spherebot_core::Preset;
 use spherebot_lab::control_rate::{lowest_control_rate, Bounds};
+use spherebot_sim::output::shortest;
 use spherebot_sim::scenario::ControllerKind;
 use std::io::Write;
 use std::path::PathBuf;
@@ -33,8 +34,10 @@ pub fn run(args: &Args) -> Outcome {
     let periods = args.max_period / scenario.step;
     if !(args.max_period.is_finite() && (1.0..=1e7).contains(&periods)) {
         return Err(Failure::Error(format!(
-            "--max-period: must be between the step {} s and 10^7 steps (got {:e})",
-            scenario.step, args.max_period
+            "--max-period: must be between the step {} s and 10^7 steps, {} s (got {})",
+            shortest(scenario.step),
+            shortest(scenario.step * 1e7),
+            shortest(args.max_period)
         )));
     }
     let search =

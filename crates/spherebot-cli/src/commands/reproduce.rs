@@ -98,7 +98,7 @@ pub fn run(args: &Args) -> Outcome {
             if !(d.is_finite() && d >= s.step) {
                 return Err(Failure::Error(format!(
                     "--duration: must be finite and at least the step {} s (got {})",
-                    s.step,
+                    shortest(s.step),
                     shortest(d)
                 )));
             }
