@@ -213,19 +213,39 @@ fn summary_marks_diverged_runs_and_sets_their_metrics_apart() {
         .filter_map(|v| v.as_str())
         .collect();
     assert!(diverged.contains(&"paper/uesmc"), "{diverged:?}");
-    // The figures mark the diverged runs in their legends, and title the
-    // preset only for the controllers that read it (not PID, not LQI).
+    // The figures mark the diverged runs in their legends.
     let svg = std::fs::read_to_string(dir.join("r/figures/paper/fig6_shell_tracking.svg")).unwrap();
     assert!(
         svg.contains("UESMC (diverged at 1.0"),
         "no divergence in the legend"
     );
-    assert!(
-        svg.contains("(paper gains for UESMC, NNSMC)"),
-        "the title names whose gains"
-    );
-    let robust = std::fs::read_to_string(dir.join("r/figures/robust/torques.svg")).unwrap();
-    assert!(robust.contains("(robust gains for UESMC, NNSMC)"));
+}
+
+/// `reproduce`'s figures were titled "(paper gains)" over PID and LQI,
+/// which read none of the preset: the title names whose gains they are.
+#[test]
+fn figures_of_pid_and_lqi_are_not_titled_with_a_preset() {
+    let dir = temp_dir("careful-figure-titles");
+    let o = run_line(&dir, "reproduce --duration 0.05 --out r");
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (file, title) in [
+        (
+            "paper/fig6_shell_tracking.svg",
+            "(paper gains for UESMC, NNSMC)",
+        ),
+        (
+            "corrected/fig7_balance_pendulum.svg",
+            "(corrected gains for UESMC, NNSMC)",
+        ),
+        ("robust/torques.svg", "(robust gains for UESMC, NNSMC)"),
+    ] {
+        let svg = std::fs::read_to_string(dir.join("r/figures").join(file)).unwrap();
+        assert!(svg.contains(title), "{file}: the title names whose gains");
+        assert!(
+            !svg.contains("paper gains)") && !svg.contains("robust gains)"),
+            "{file}"
+        );
+    }
 }
 
 /// The scenario comes through a named pipe, which can be read once: the
