@@ -121,15 +121,17 @@ enum Command {
     Check(commands::check::Args),
     /// Lists every gain preset and every gain with its paper symbol.
     Presets(commands::presets::Args),
-    /// Runs a scenario with the firmware's ELF image in the loop (simavr).
+    /// Runs a scenario with the firmware's ELF image in the loop.
     ///
-    /// Delegates to the spherebot-sitl binary (embedded/sitl, a dev tool:
-    /// simavr is GPL-3.0), found next to spherebot or on PATH: the firmware
-    /// runs cycle-exact, closed in a loop with the plant, and DIR gets
-    /// trajectory.csv and metrics.json as from simulate, telemetry.csv (the
-    /// decoded frames) and timing.json (cycles per period, overruns, stack,
-    /// flash). Exit codes as for simulate; a one-line error when
-    /// spherebot-sitl is not found.
+    /// Delegates by the ELF's machine to spherebot-sitl (an AVR image in
+    /// simavr, embedded/sitl) or spherebot-sitl-nrf (an ARM image, the Nano
+    /// 33 BLE's, on unicorn, embedded/sitl-nrf), dev tools under the GPL,
+    /// found next to spherebot or on PATH: the image runs in the
+    /// controller's place on the scenario's plant (decoupled or 3D), and
+    /// DIR gets trajectory.csv and metrics.json as from simulate and
+    /// timing.json (awake per period, overruns, stack, flash). Exit codes
+    /// as for simulate; a one-line error for a file that is neither image
+    /// or when the tool is not found.
     Sitl(commands::sitl::Args),
     /// A session with the robot over its serial link: live values, link health, commands.
     ///
