@@ -605,19 +605,48 @@ impl Board {
         }
     }
 
-    /// One instruction (or a sleep to the next event); a watchdog reset
-    /// taken care of; a burst's registers filled from `probe`.
-    fn step(&mut self, probe: &mut dyn Probe) -> Result<(), String> {
+    /// Instructions (or sleeps to the next event) until the monotonic
+    /// clock reaches `until` (or the loop closes, with `to_start`); a
+    /// watchdog reset taken care of; a burst's registers filled from
+    /// `probe`. The fast path is one chip step and three reads.
+    fn run_until(
+        &mut self,
+        until: u64,
+        to_start: bool,
+        probe: &mut dyn Probe,
+    ) -> Result<(), String> {
+        let avr = self.avr.as_ref().expect("live chip").raw();
+        loop {
+            // SAFETY: the live chip; the world is reached by its callbacks
+            // only inside avr_run, and by this loop only between its calls.
+            let (st, c) = unsafe { (ffi::avr_run(avr), (*avr).cycle) };
+            if st == state::CRASHED {
+                return Err("the firmware crashed in simavr".to_string());
+            }
+            if st == state::DONE {
+                return Err("the firmware stopped (sleep with interrupts off)".to_string());
+            }
+            if c < self.last {
+                self.reset();
+            }
+            self.last = c;
+            // SAFETY: as above.
+            let w = unsafe { &mut *self.world };
+            if w.burst_pending {
+                w.burst_pending = false;
+                w.burst(probe);
+            }
+            if w.base + c >= until || (to_start && (w.started || w.timed_out)) {
+                return Ok(());
+            }
+        }
+    }
+
+    /// After a watchdog reset (simavr's cycle count went back): a
+    /// monotonic base, the timers and the pins again.
+    fn reset(&mut self) {
         let avr = self.avr.as_ref().expect("live chip");
-        let st = avr.step();
-        if st == state::CRASHED {
-            return Err("the firmware crashed in simavr".to_string());
-        }
-        if st == state::DONE {
-            return Err("the firmware stopped (sleep with interrupts off)".to_string());
-        }
-        let c = avr.cycle();
-        if c < self.last {
+        {
             // A reset: a monotonic base, the timers and the pins again.
             let raw = avr.raw();
             avr.quiet_uart();
@@ -639,11 +668,6 @@ impl Board {
             unsafe { ffi::avr_cycle_timer_register(raw, next - base, Some(on_step), param) };
             self.raise_encoder();
         }
-        self.last = c;
-        if std::mem::take(&mut self.w().burst_pending) {
-            self.w().burst(probe);
-        }
-        Ok(())
     }
 
     /// The chip and the world apart, the chip gone: the world's records
@@ -683,7 +707,7 @@ impl ImageInLoop for Board {
                     if names.is_empty() { "none".to_string() } else { names.join(", ") }
                 ));
             }
-            self.step(probe)?;
+            self.run_until(u64::MAX, true, probe)?;
         }
         Ok(())
     }
@@ -711,8 +735,8 @@ impl ImageInLoop for Board {
                 ffi::avr_cycle_timer_register(raw, 1, Some(on_edge), self.world as *mut c_void)
             };
         }
-        while self.w().now() < until {
-            self.step(probe)?;
+        if self.w().now() < until {
+            self.run_until(until, false, probe)?;
         }
         let w = self.w();
         let pwm = w.last_pwm.unwrap_or_else(|| actuators::read(w.data()));
