@@ -3,6 +3,7 @@
 //! the host runner, and the failsafes.
 
 use spherebot_link::{faults, Mode};
+use spherebot_sim::plant_spec::PlantKind;
 use spherebot_sim::runner::run_scenario;
 use spherebot_sim::scenario::Scenario;
 use spherebot_sim::sink::NoRows;
@@ -33,6 +34,13 @@ fn scenario_3d() -> Scenario {
 fn full_3d() -> &'static Run {
     static RUN: OnceLock<Run> = OnceLock::new();
     RUN.get_or_init(|| run(&elf(), &scenario_3d(), &Script::default()).unwrap())
+}
+
+/// [`short`] on the decoupled and on the 3D plant.
+fn both_plants(duration: f64) -> [Scenario; 2] {
+    let mut three_d = scenario_3d();
+    three_d.duration = duration;
+    [short(duration), three_d]
 }
 
 fn short(duration: f64) -> Scenario {
@@ -197,36 +205,46 @@ fn agrees_with_the_host_runner_on_the_3d_plant() {
 
 /// The PC goes silent 0.5 s after the loop closed: LINK_TIMEOUT within
 /// the link timeout (+ one period), failsafe, the servo at neutral and
-/// the motor off in the frames.
+/// the motor off in the frames; on either plant.
 #[test]
-fn link_loss_fails_safe() {
-    let r = run(
-        &elf(),
-        &short(1.6),
-        &Script {
-            silent_from: Some(0.5),
-            ..Script::default()
-        },
-    )
-    .unwrap();
-    let after: Vec<_> = r.telemetry.iter().filter(|f| f.t >= 1.05).collect();
-    assert!(!after.is_empty());
-    for f in after {
-        assert!(f.frame.faults & faults::LINK_TIMEOUT != 0, "t = {}", f.t);
-        assert_eq!(f.frame.mode, Mode::Failsafe);
-        assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
+fn link_loss_fails_safe_on_either_plant() {
+    for s in both_plants(1.6) {
+        let r = run(
+            &elf(),
+            &s,
+            &Script {
+                silent_from: Some(0.5),
+                ..Script::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
+        let after: Vec<_> = r.telemetry.iter().filter(|f| f.t >= 1.05).collect();
+        assert!(!after.is_empty());
+        for f in after {
+            assert!(f.frame.faults & faults::LINK_TIMEOUT != 0, "t = {}", f.t);
+            assert_eq!(f.frame.mode, Mode::Failsafe);
+            assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
+        }
     }
 }
 
 /// The MPU6050 stops acknowledging for 0.2 s: IMU_BUS and failsafe with
-/// the outputs off while it lasts; the loop closes again afterwards.
+/// the outputs off while it lasts; the loop closes again afterwards; on
+/// either plant.
 #[test]
-fn imu_nack_fails_safe_and_recovers() {
+fn imu_nack_fails_safe_and_recovers_on_either_plant() {
+    for s in &both_plants(1.5) {
+        nack_fails_safe_and_recovers(s);
+    }
+}
+
+fn nack_fails_safe_and_recovers(s: &Scenario) {
     let script = Script {
         nack: Some((0.5, 0.7)),
         ..Script::default()
     };
-    let r = run(&elf(), &short(1.5), &script).unwrap();
+    let r = run(&elf(), s, &script).unwrap();
     let during: Vec<_> = r
         .telemetry
         .iter()
