@@ -10,6 +10,7 @@
 mod robot;
 
 use spherebot_link::{faults, Mode};
+use spherebot_sim::plant_spec::PlantKind;
 use spherebot_sim::runner::run_scenario;
 use spherebot_sim::scenario::Scenario;
 use spherebot_sim::sink::NoRows;
@@ -40,6 +41,13 @@ fn firmware() -> PathBuf {
 fn scenario() -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/section4-firmware.toml");
     Scenario::from_file(&path).unwrap()
+}
+
+/// [`short`] on the decoupled and on the 3D plant.
+fn both_plants(duration: f64) -> [Scenario; 2] {
+    let mut three_d = short(duration);
+    three_d.plant.kind = PlantKind::ThreeD;
+    [short(duration), three_d]
 }
 
 fn short(duration: f64) -> Scenario {
@@ -225,12 +233,20 @@ fn fits_the_chip_with_margin() {
 /// fifth identical burst fails safe, and the loop closes again after.
 #[test]
 fn a_nacking_or_frozen_sensor_fails_safe_and_recovers() {
+    // The decoupled plant only: on the 3D plant the stand-in image's
+    // robot, its outputs off for the 0.5 s NACK, diverges at 1.79 s (the
+    // balance pendulum past π/2), before the freeze.
+    nacking_or_frozen(&short(3.5));
+}
+
+fn nacking_or_frozen(s: &Scenario) {
     let script = Script {
         nack: Some((1.0, 1.5)),
         frozen: Some((2.2, 2.32)),
         ..Script::default()
     };
-    let r = run(&firmware(), &short(3.5), script).unwrap();
+    let r = run(&firmware(), s, script).unwrap();
+    assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     let off = r
         .safe_changes
         .iter()
@@ -278,14 +294,21 @@ fn a_nacking_or_frozen_sensor_fails_safe_and_recovers() {
 
 /// The PC goes silent at 1 s (its last heartbeat at most 0.1 s before): the
 /// firmware fails safe within the 0.5 s link timeout and two periods, and
-/// stays there (latched until a new Start).
+/// stays there (latched until a new Start); on either plant.
 #[test]
-fn a_silent_link_fails_safe() {
+fn a_silent_link_fails_safe_on_either_plant() {
+    for s in &both_plants(2.5) {
+        silent_link(s);
+    }
+}
+
+fn silent_link(s: &Scenario) {
     let script = Script {
         link_silent_from: Some(1.0),
         ..Script::default()
     };
-    let r = run(&firmware(), &short(2.5), script).unwrap();
+    let r = run(&firmware(), s, script).unwrap();
+    assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     let off = r
         .safe_changes
         .iter()
@@ -355,10 +378,8 @@ fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
         "SPHEREBOT_FIRMWARE_HANG_ELF",
         "../firmware/target/test-hang/avr-none/release/spherebot-firmware.elf",
     );
-    let mut three_d = short(1.5);
-    three_d.plant.kind = spherebot_sim::plant_spec::PlantKind::ThreeD;
-    for s in [short(1.5), three_d] {
-        panics_safely(&image, &s);
+    for s in &both_plants(1.5) {
+        panics_safely(&image, s);
     }
 }
 
@@ -368,10 +389,7 @@ fn panics_safely(image: &std::path::Path, s: &Scenario) {
         ..Script::default()
     };
     let r = run(image, s, script).unwrap();
-    assert_eq!(
-        r.rows[0].pose.is_some(),
-        s.plant.kind == spherebot_sim::plant_spec::PlantKind::ThreeD
-    );
+    assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     assert_eq!(r.resets.len(), 1, "resets: {:?}", r.resets);
     let reset_t = (r.resets[0] as f64 - r.start_cycle as f64) / 16e6;
     // Running (outputs on) until the command; off within one period of it.
