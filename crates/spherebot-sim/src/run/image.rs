@@ -24,8 +24,8 @@
 //! sensor sample of that period. Its sampling, its computation delay and
 //! its start-up sequence are its own: the scenario's `[controller]`,
 //! `[startup]` and `[estimation]` describe the image, and only the
-//! scenario's `[hardware]`, `[sensor]` and `[estimation.imu]` are models
-//! the loop or the emulator applies.
+//! scenario's `[hardware]`, `[actuator]`, `[sensor]` and `[estimation]`'s
+//! IMU model are models the loop or the emulator applies.
 
 use super::adapters::{plant_for, RunPlant};
 use crate::actuator::Actuator;
