@@ -5,7 +5,7 @@
 //! have built one by one (tested below on random rows). The decoupled plant
 //! has no pose and no guidance, so their parts are absent.
 
-use super::{with_lane, V};
+use super::lane::{with_lane, TRUE, V};
 use crate::log::Row;
 use crate::metrics::{
     Accumulator, Iae, Settle, E6_BAND_FRACTION, OBSTACLE_WINDOW, RAMP_START, X1_BAND,
@@ -264,7 +264,7 @@ impl LaneMetrics {
             self.event_peak = higher.select(deviation, self.event_peak);
             self.event_dip = window.select(self.event_dip.min(e6), self.event_dip);
         }
-        self.started = V::splat(f64::from_bits(u64::MAX));
+        self.started = V::splat(TRUE);
         self.last_t = t;
     }
 
@@ -311,9 +311,12 @@ impl LaneMetrics {
 
 #[cfg(test)]
 mod tests {
-    use super::super::LANES;
-    use super::*;
+    use crate::batch::lane::{LANES, V};
+    use crate::batch::lane_metrics::{LaneMetrics, LaneRow};
+    use crate::log::Row;
+    use crate::metrics::Accumulator;
     use crate::rng::Xoshiro256;
+    use spherebot_core::controller::Faults;
 
     /// Lanes fed random rows (each lane its own, some with an obstacle
     /// event, rows across RAMP_START and the event's window) give each

@@ -3,7 +3,7 @@
 //! value), and a lane is looked up again only when its time leaves the
 //! segment: at a breakpoint, a handful of times in a run.
 
-use super::{with_lane, V};
+use super::lane::{with_lane, TRUE, V};
 use crate::disturbance::Schedule;
 
 /// One segment of a schedule: the values at t in [lo, hi) are
@@ -96,11 +96,7 @@ impl LaneSchedule {
         self.v0 = with_lane(self.v0, i, s.v0);
         self.dv = with_lane(self.dv, i, s.dv);
         self.dt = with_lane(self.dt, i, s.dt);
-        let mask = if s.linear {
-            f64::from_bits(u64::MAX)
-        } else {
-            0.0
-        };
+        let mask = if s.linear { TRUE } else { 0.0 };
         self.linear = with_lane(self.linear, i, mask);
     }
 
@@ -141,8 +137,9 @@ impl LaneSchedule {
 
 #[cfg(test)]
 mod tests {
-    use super::super::LANES;
-    use super::*;
+    use crate::batch::lane::{LANES, V};
+    use crate::batch::lane_schedule::LaneSchedule;
+    use crate::disturbance::Schedule;
 
     /// Every lane's value is `Schedule::at`'s bit for bit: schedules with
     /// one breakpoint, ramps, steps (repeated times) and a first

@@ -25,6 +25,7 @@
 //! guidance, the start-up sequence, delay compensation and the opposing
 //! rolling friction; such a scenario runs on the scalar engine.
 
+mod lane;
 mod lane_metrics;
 mod lane_schedule;
 
@@ -36,21 +37,14 @@ use crate::run::AnyController;
 use crate::runner::{accumulator_for, RunResult};
 use crate::scenario::Scenario;
 use crate::sensor::Sensor;
+use lane::{lanes_of, with_lane, TRUE, V};
 use lane_metrics::{LaneMetrics, LaneRow};
 use lane_schedule::LaneSchedule;
 use spherebot_core::controller::{Faults, Measurement, Setpoint};
 use spherebot_core::model::MassProperties;
 use spherebot_core::plant::CoupledTerms;
-use wide::f64x8;
 
-/// Runs stepped together.
-pub const LANES: usize = 8;
-
-/// Eight values, one per run.
-type V = f64x8;
-
-/// A mask lane that holds (all bits set).
-const TRUE: f64 = f64::from_bits(u64::MAX);
+pub use lane::LANES;
 
 /// Which engine runs a sweep's scenarios.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -91,18 +85,6 @@ pub fn unsupported(s: &Scenario) -> Option<&'static str> {
     } else {
         None
     }
-}
-
-/// Lane `i` of `v` set to `value`.
-fn with_lane(v: V, i: usize, value: f64) -> V {
-    let mut a = v.to_array();
-    a[i] = value;
-    V::from(a)
-}
-
-/// The lanes set in a bitmask, in order.
-fn lanes_of(bits: u32) -> impl Iterator<Item = usize> {
-    (0..LANES).filter(move |i| bits & (1 << i) != 0)
 }
 
 /// One run in a lane: what [`crate::run`]'s loop keeps per run beside the
