@@ -1,6 +1,7 @@
 //! The batch engine against the scalar one (criterion): a sweep of
 //! `scenarios/robustness.toml` with the robust preset (200 Hz loop, MPU6050
-//! sensor, ±20 % robots), 32 runs of 0.5 s (5 001 RK4 steps each), on rayon
+//! sensor, ±20 % robots), 64 runs of 0.5 s (5 001 RK4 steps each: two tasks
+//! of the batch engine, which groups 32 runs a task), on rayon
 //! pools of 1 and 2 threads; and the scaling with the number of runs
 //! (10² and 10³ runs of 0.1 s, 1 001 steps each).
 //!
@@ -14,7 +15,7 @@ use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-const RUNS: u64 = 32;
+const RUNS: u64 = 64;
 const DURATION: f64 = 0.5;
 
 fn robustness_of(duration: f64) -> Sweep {
@@ -53,7 +54,7 @@ fn pools() -> Vec<(usize, rayon::ThreadPool)> {
 fn engines(c: &mut Criterion) {
     let sweep = robustness();
     let pools = pools();
-    let mut g = c.benchmark_group("robustness_32_runs_0.5s");
+    let mut g = c.benchmark_group("robustness_64_runs_0.5s");
     g.sample_size(10);
     g.measurement_time(Duration::from_secs(10));
     for engine in [Engine::Scalar, Engine::Batch] {

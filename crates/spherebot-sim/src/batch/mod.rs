@@ -6,8 +6,8 @@
 //! (14), (7) and (13) at the state (the core's own [`CoupledTerms`],
 //! generic over [`spherebot_core::Lane`]), the true references of (16)
 //! (its `equilibrium_angle`, a masked select), RK4's four stages, the
-//! schedules Ξ(t) and the setpoint ([`lane_schedule`]: each lane holds its
-//! segment), the actuator's limits, the metrics ([`lane_metrics`]: the
+//! schedules Ξ(t) and the setpoint (`lane_schedule.rs`: each lane holds its
+//! segment), the actuator's limits, the metrics (`lane_metrics.rs`: the
 //! scalar accumulator's operations, each `if` a mask) and the divergence
 //! test. What happens once per control sample stays per lane, in the scalar
 //! engine's own code: the sensor model, the controller (`f64`, exactly as
