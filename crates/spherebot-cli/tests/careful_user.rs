@@ -312,16 +312,28 @@ fn simulate_exits_3_when_the_controller_held_every_sample() {
 
 #[test]
 fn a_cross_check_blames_the_key_written_and_gives_the_figures() {
-    let o = check("[hardware.motor]\nrated_voltage = 1e-300\n", &[]);
+    // 1 V is inside the rated voltage's range, but no 1 V motor with the
+    // default's other figures gives its stall torque.
+    let o = check("[hardware.motor]\nrated_voltage = 1\n", &[]);
     assert_one_line_error(
         &o,
         &[
             "s.toml:2: hardware.motor.rated_voltage:",
             "gearbox efficiency",
-            "(got 1e-300)",
+            "(got 1)",
         ],
     );
     assert!(!stderr(&o).contains("stall_torque:"), "{}", stderr(&o));
+    // 1e-300 V is outside it: the range, not the cross-check.
+    let o = check("[hardware.motor]\nrated_voltage = 1e-300\n", &[]);
+    assert_one_line_error(
+        &o,
+        &[
+            "s.toml:2: hardware.motor.rated_voltage:",
+            "[1, 60] V",
+            "(got 1e-300)",
+        ],
+    );
 }
 
 #[test]
@@ -395,6 +407,84 @@ fn nonsense_hardware_values_are_refused() {
     ] {
         let o = check(text, &[]);
         assert_one_line_error(&o, &[key]);
+    }
+}
+
+/// A figure no part of its class has (a servo range past a half-turn each
+/// way, a dead band as wide as the range, a 1 GV battery) is refused in one
+/// line naming the key, the value and the range; every figure at the edge
+/// of its range is accepted; docs/HARDWARE.md lists every range as the
+/// messages write it.
+#[test]
+fn hardware_values_outside_their_physical_range_are_refused() {
+    for (text, needles) in [
+        (
+            "[hardware.servo]\nrange = 10\n",
+            &["hardware.servo.range", "(0, π] rad", "(got 10)"][..],
+        ),
+        (
+            "[hardware.servo]\nrange = 0.5\ndeadband = 0.6\n",
+            &[
+                "hardware.servo.deadband",
+                "deadband = 0.6 rad",
+                "range = 0.5 rad",
+            ][..],
+        ),
+        (
+            "[hardware]\nbattery_voltage = 1e9\n",
+            &["hardware.battery_voltage", "[1, 60] V", "(got 1000000000)"][..],
+        ),
+        (
+            "[hardware.servo]\nframe_period = 0.2\n",
+            &[
+                "hardware.servo.frame_period",
+                "[0.001, 0.05] s",
+                "(got 0.2)",
+            ][..],
+        ),
+        (
+            "[hardware.motor]\ngear_ratio = 0.5\n",
+            &["hardware.motor.gear_ratio", "[1, 10000]", "(got 0.5)"][..],
+        ),
+    ] {
+        assert_one_line_error(&check(text, &[]), needles);
+    }
+    let hardware = std::fs::read_to_string(repo_file("docs/HARDWARE.md")).unwrap();
+    let section = &hardware[hardware.find("## Scenario keys").unwrap()..];
+    let section = &section[..section[3..].find("\n## ").unwrap()];
+    for l in &spherebot_core::hardware::LIMITS {
+        let (table, key) = l.key.rsplit_once('.').unwrap();
+        let row = section
+            .lines()
+            .find(|r| r.starts_with(&format!("| `{table}` | `{key}` |")))
+            .unwrap_or_else(|| panic!("{} not listed in docs/HARDWARE.md", l.key));
+        assert!(row.contains(&format!("| {l} |")), "{row}: not {l}");
+        // Both edges of a range are inside it (the lower one when allowed).
+        for x in [l.low, l.high] {
+            if x == l.low && !l.low_allowed {
+                continue;
+            }
+            let mut text = format!("[{table}]\n{key} = {x:?}\n");
+            if l.key == "hardware.servo.deadband" {
+                text = format!("[hardware.servo]\ndeadband = {x:?}\nrange = 3.141592653589793\n");
+                if x == l.high {
+                    continue;
+                }
+            }
+            if l.key == "hardware.motor.no_load_current" && x == l.high {
+                continue;
+            }
+            let o = check(&text, &[]);
+            if !o.status.success() {
+                // The cross-checks of the motor's figures may refuse an edge
+                // the default others disagree with, naming the cross-check.
+                let e = stderr(&o);
+                assert!(
+                    e.contains("disagree") || e.contains("must be below the stall current"),
+                    "{text}: {e}"
+                );
+            }
+        }
     }
 }
 

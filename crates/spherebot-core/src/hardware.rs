@@ -5,6 +5,214 @@
 use crate::params::{require_non_negative, require_positive, ParamError, Problem};
 use crate::real::Real;
 
+/// The physical range of one `[hardware]` figure, and the reason for it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// The scenario key, e.g. `hardware.servo.range`.
+    pub key: &'static str,
+    /// The lowest value, allowed itself when `low_allowed`.
+    pub low: f64,
+    /// Whether `low` itself is in the range.
+    pub low_allowed: bool,
+    /// The highest value, always allowed.
+    pub high: f64,
+    /// The unit of `low` and `high` ("" for a ratio or a count).
+    pub unit: &'static str,
+    /// Where the range comes from (a part class, a standard, a number format).
+    pub reason: &'static str,
+}
+
+impl Limits {
+    /// Whether `value` lies in the range (NaN does not).
+    pub fn contains(&self, value: f64) -> bool {
+        let above = if self.low_allowed {
+            value >= self.low
+        } else {
+            value > self.low
+        };
+        above && value <= self.high
+    }
+
+    /// The limits of `key`, if it is a `[hardware]` figure.
+    pub fn of(key: &str) -> Option<&'static Limits> {
+        LIMITS.iter().find(|l| l.key == key)
+    }
+}
+
+/// `[1, 60] V`, `(0, π] rad`, `[0.001, π/2] rad`: the interval as docs/HARDWARE.md writes it.
+impl core::fmt::Display for Limits {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let bound = |f: &mut core::fmt::Formatter<'_>, x: f64| {
+            if x == core::f64::consts::PI {
+                f.write_str("π")
+            } else if x == core::f64::consts::FRAC_PI_2 {
+                f.write_str("π/2")
+            } else {
+                write!(f, "{x}")
+            }
+        };
+        f.write_str(if self.low_allowed { "[" } else { "(" })?;
+        bound(f, self.low)?;
+        f.write_str(", ")?;
+        bound(f, self.high)?;
+        f.write_str("]")?;
+        if !self.unit.is_empty() {
+            write!(f, " {}", self.unit)?;
+        }
+        Ok(())
+    }
+}
+
+/// Every `[hardware]` figure's physical range: values outside describe no
+/// part of the class (a brushed DC gear motor, a hobby position servo, a
+/// cable over two pulleys, a hobby battery). The defaults sit inside.
+pub const LIMITS: [Limits; 15] = [
+    Limits {
+        key: "hardware.battery_voltage",
+        low: 1.0,
+        low_allowed: true,
+        high: 60.0,
+        unit: "V",
+        reason: "from one cell (1.2 V NiMH) to 60 V d.c., the touch-safe limit of SELV (IEC 60950-1) and ES1 (IEC 62368-1)",
+    },
+    Limits {
+        key: "hardware.cable_ratio",
+        low: 0.05,
+        low_allowed: true,
+        high: 20.0,
+        unit: "",
+        reason: "pulley over horn radius, up to 20:1 either way (a 5 mm horn and a 100 mm pulley inside the shell)",
+    },
+    Limits {
+        key: "hardware.motor.rated_voltage",
+        low: 1.0,
+        low_allowed: true,
+        high: 60.0,
+        unit: "V",
+        reason: "the battery's range: a motor is rated for a supply it can be given",
+    },
+    Limits {
+        key: "hardware.motor.stall_current",
+        low: 0.01,
+        low_allowed: true,
+        high: 100.0,
+        unit: "A",
+        reason: "from a coreless micro motor's tens of mA to a 540-size brushed motor's ~70 A stall; no hobby H-bridge drives more (the BTS7960 is rated 43 A)",
+    },
+    Limits {
+        key: "hardware.motor.no_load_current",
+        low: 0.0,
+        low_allowed: true,
+        high: 100.0,
+        unit: "A",
+        reason: "the stall current's bound; it must also be below the stall current",
+    },
+    Limits {
+        key: "hardware.motor.no_load_speed",
+        low: 0.01,
+        low_allowed: true,
+        high: 5000.0,
+        unit: "rad/s",
+        reason: "at the gearbox's output: 0.1 rpm to 48 000 rpm, past both a 1 000:1 micro gearmotor and a brushed motor's free run without a gearbox",
+    },
+    Limits {
+        key: "hardware.motor.stall_torque",
+        low: 0.001,
+        low_allowed: true,
+        high: 100.0,
+        unit: "N·m",
+        reason: "at the gearbox's output: from a micro gearmotor's 0.01 kg·cm to 1 000 kg·cm, 14 times the 7.4 N·m pendulum moment of the paper's 11 kg robot",
+    },
+    Limits {
+        key: "hardware.motor.gear_ratio",
+        low: 1.0,
+        low_allowed: true,
+        high: 10000.0,
+        unit: "",
+        reason: "1 is direct drive (a speed-up gear drives no pendulum); 10 000:1 is ten times the slowest catalogue micro gearmotors (Pololu, 1 000:1)",
+    },
+    Limits {
+        key: "hardware.motor.counts_per_revolution",
+        low: 1.0,
+        low_allowed: true,
+        high: 16_777_216.0,
+        unit: "",
+        reason: "a whole number of counts, at most 2^24, the largest whole number the firmware's f32 holds exactly",
+    },
+    Limits {
+        key: "hardware.servo.stall_torque",
+        low: 0.01,
+        low_allowed: true,
+        high: 20.0,
+        unit: "N·m",
+        reason: "from a 2 g micro servo's 0.1 kgf·cm to 200 kgf·cm, past the largest hobby servos",
+    },
+    Limits {
+        key: "hardware.servo.no_load_speed",
+        low: 0.1,
+        low_allowed: true,
+        high: 100.0,
+        unit: "rad/s",
+        reason: "60° in 10 s to 60° in 0.01 s, past the slowest and the fastest (0.04 s/60°) position servos listed",
+    },
+    Limits {
+        key: "hardware.servo.proportional_band",
+        low: 0.001,
+        low_allowed: true,
+        high: core::f64::consts::FRAC_PI_2,
+        unit: "rad",
+        reason: "1 mrad is finer than the 1 µs pulse step resolves (1.6 mrad at 636.6 µs/rad); a loop first at full drive a quarter turn away holds no position",
+    },
+    Limits {
+        key: "hardware.servo.deadband",
+        low: 0.0,
+        low_allowed: true,
+        high: core::f64::consts::PI,
+        unit: "rad",
+        reason: "and below the range: a servo deaf to every error it can be commanded to never moves",
+    },
+    Limits {
+        key: "hardware.servo.range",
+        low: 0.0,
+        low_allowed: false,
+        high: core::f64::consts::PI,
+        unit: "rad",
+        reason: "|angle| of the horn: beyond ±π (a 360° servo) it is back where it started",
+    },
+    Limits {
+        key: "hardware.servo.frame_period",
+        low: 0.001,
+        low_allowed: true,
+        high: 0.05,
+        unit: "s",
+        reason: "the PWM frame: from 1 ms, faster than the fastest servos take (560 Hz), to 50 ms, 2.5 times the 20 ms (50 Hz) hobby servos are specified for",
+    },
+];
+
+/// Checks that `value` is finite and inside the [`LIMITS`] of `key`.
+fn require_within<F: Real>(key: &'static str, value: F) -> Result<(), ParamError> {
+    // Compared in F, so that an f32 figure written as the bound is inside.
+    let outside = |l: &Limits| {
+        let above = if l.low_allowed {
+            value >= F::of(l.low)
+        } else {
+            value > F::of(l.low)
+        };
+        !(above && value <= F::of(l.high))
+    };
+    let problem = if !value.is_finite() {
+        Problem::NotFinite
+    } else if Limits::of(key).is_some_and(outside) {
+        Problem::OutOfRange
+    } else {
+        return Ok(());
+    };
+    Err(ParamError {
+        field: key,
+        problem,
+    })
+}
+
 /// A brushed DC gear motor, from its datasheet figures at `rated_voltage`.
 ///
 /// The model (docs/HARDWARE.md): winding resistance R = V/I_stall, back-EMF
@@ -93,7 +301,8 @@ impl<F: Real> GearMotor<F> {
         }
     }
 
-    /// Rejects non-finite, non-positive or inconsistent figures.
+    /// Rejects non-finite, non-positive or inconsistent figures, and
+    /// figures outside their [`LIMITS`].
     pub fn validate(&self) -> Result<(), ParamError> {
         require_positive("hardware.motor.rated_voltage", self.rated_voltage)?;
         require_positive("hardware.motor.stall_current", self.stall_current)?;
@@ -105,6 +314,20 @@ impl<F: Real> GearMotor<F> {
             "hardware.motor.counts_per_revolution",
             self.counts_per_revolution,
         )?;
+        for (key, value) in [
+            ("hardware.motor.rated_voltage", self.rated_voltage),
+            ("hardware.motor.stall_current", self.stall_current),
+            ("hardware.motor.no_load_current", self.no_load_current),
+            ("hardware.motor.no_load_speed", self.no_load_speed),
+            ("hardware.motor.stall_torque", self.stall_torque),
+            ("hardware.motor.gear_ratio", self.gear_ratio),
+            (
+                "hardware.motor.counts_per_revolution",
+                self.counts_per_revolution,
+            ),
+        ] {
+            require_within(key, value)?;
+        }
         if self.no_load_current >= self.stall_current {
             return Err(ParamError {
                 field: "hardware.motor.no_load_current",
@@ -175,7 +398,8 @@ impl<F: Real> HobbyServo<F> {
         self.centre_pulse + self.pulse_per_radian * angle.max(-self.range).min(self.range)
     }
 
-    /// Rejects non-finite or non-positive figures.
+    /// Rejects non-finite or non-positive figures, figures outside their
+    /// [`LIMITS`] and a dead band not below the range.
     pub fn validate(&self) -> Result<(), ParamError> {
         require_positive("hardware.servo.stall_torque", self.stall_torque)?;
         require_positive("hardware.servo.no_load_speed", self.no_load_speed)?;
@@ -185,6 +409,22 @@ impl<F: Real> HobbyServo<F> {
         require_positive("hardware.servo.centre_pulse", self.centre_pulse)?;
         require_positive("hardware.servo.pulse_per_radian", self.pulse_per_radian)?;
         require_non_negative("hardware.servo.frame_period", self.frame_period)?;
+        for (key, value) in [
+            ("hardware.servo.stall_torque", self.stall_torque),
+            ("hardware.servo.no_load_speed", self.no_load_speed),
+            ("hardware.servo.proportional_band", self.proportional_band),
+            ("hardware.servo.deadband", self.deadband),
+            ("hardware.servo.range", self.range),
+            ("hardware.servo.frame_period", self.frame_period),
+        ] {
+            require_within(key, value)?;
+        }
+        if self.deadband >= self.range {
+            return Err(ParamError {
+                field: "hardware.servo.deadband",
+                problem: Problem::OutOfRange,
+            });
+        }
         Ok(())
     }
 }
@@ -221,6 +461,8 @@ impl<F: Real> HardwareParams<F> {
         self.servo.validate()?;
         require_positive("hardware.battery_voltage", self.battery_voltage)?;
         require_positive("hardware.cable_ratio", self.cable_ratio)?;
+        require_within("hardware.battery_voltage", self.battery_voltage)?;
+        require_within("hardware.cable_ratio", self.cable_ratio)?;
         Ok(())
     }
 
@@ -251,5 +493,52 @@ impl<F: Real> HardwareParams<F> {
             battery_voltage: c(self.battery_voltage),
             cable_ratio: c(self.cable_ratio),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The default parts (and their f32 copy, the firmware's) are inside
+    /// every range; every range is a real interval with a reason (the CLI's
+    /// tests read its text in the messages and docs/HARDWARE.md).
+    #[test]
+    fn the_default_parts_are_inside_their_limits() {
+        assert!(HardwareParams::<f64>::default().validate().is_ok());
+        assert!(HardwareParams::<f32>::default().validate().is_ok());
+        for l in &LIMITS {
+            assert!(l.low < l.high && !l.reason.is_empty(), "{l:?}");
+            assert!(Limits::of(l.key) == Some(l));
+        }
+    }
+
+    /// Each figure outside its range is refused, naming it; a dead band as
+    /// wide as the range too.
+    #[test]
+    fn nonsense_hardware_figures_are_out_of_range() {
+        let out = |h: HardwareParams<f64>, field: &str| {
+            let e = h.validate().unwrap_err();
+            assert_eq!((e.field, e.problem), (field, Problem::OutOfRange));
+        };
+        let d = HardwareParams::<f64>::default;
+        let mut h = d();
+        h.servo.range = 10.0;
+        out(h, "hardware.servo.range");
+        let mut h = d();
+        h.servo.deadband = h.servo.range;
+        out(h, "hardware.servo.deadband");
+        let mut h = d();
+        h.battery_voltage = 1e9;
+        out(h, "hardware.battery_voltage");
+        let mut h = d();
+        h.servo.frame_period = 0.0;
+        out(h, "hardware.servo.frame_period");
+        let mut h = d();
+        h.motor.counts_per_revolution = 0.5;
+        out(h, "hardware.motor.counts_per_revolution");
+        let mut h = d();
+        h.cable_ratio = 100.0;
+        out(h, "hardware.cable_ratio");
     }
 }

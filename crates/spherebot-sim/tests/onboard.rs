@@ -39,7 +39,7 @@ fn bad_keys_and_values_name_the_key() {
         (
             "[hardware.servo]\nstall_torque = -1.0\n",
             "hardware.servo.stall_torque",
-            "positive",
+            "must be in [0.01, 20] N·m",
         ),
         (
             "[hardware.motor]\nstall_torque = 100.0\n",

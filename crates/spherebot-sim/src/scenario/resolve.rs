@@ -18,7 +18,7 @@ use crate::plant_spec::{InertiaSpec, Observe, PlantKind, PlantSpec};
 use crate::sensor::{Dropout, SensorModel};
 use spherebot_core::gains::{GainError, GAIN_NAMES};
 use spherebot_core::guidance::PathError;
-use spherebot_core::hardware::HardwareParams;
+use spherebot_core::hardware::{HardwareParams, Limits};
 use spherebot_core::params::Problem;
 use spherebot_core::{GainSet, Preset, RobotParams};
 use std::ops::Range;
@@ -846,6 +846,17 @@ impl Resolver<'_> {
                 format!("{message}{got}"),
             )
         };
+        // Each figure inside its physical range (spherebot_core::hardware::LIMITS).
+        for (key, leaf) in &written {
+            let x = self.finite(key, leaf)?;
+            if let Some(l) = Limits::of(key).filter(|l| !l.contains(x)) {
+                return self.error(
+                    key,
+                    leaf.span.clone(),
+                    format!("must be in {l}: {} (got {})", l.reason, shortest(x)),
+                );
+            }
+        }
         if let Err(e) = h.validate() {
             let m = &h.motor;
             return match e.field {
@@ -877,6 +888,14 @@ impl Resolver<'_> {
                         ),
                     )
                 }
+                "hardware.servo.deadband" if e.problem == Problem::OutOfRange => blame(
+                    &["hardware.servo.deadband", "hardware.servo.range"],
+                    format!(
+                        "the dead band must be below the range (deadband = {} rad, range = {} rad): a servo deaf to every error it can be commanded to never moves",
+                        shortest(h.servo.deadband),
+                        shortest(h.servo.range)
+                    ),
+                ),
                 field => {
                     let leaf = written.iter().find(|(k, _)| *k == field).map(|(_, l)| l);
                     let got = leaf.map_or(String::new(), |l| format!(" (got {})", shortest(l.value)));
@@ -901,21 +920,6 @@ impl Resolver<'_> {
                     format!(
                         "must be a whole number of encoder counts, at least 1 (got {})",
                         shortest(n)
-                    ),
-                );
-            }
-        }
-        if let Some((_, l)) = written
-            .iter()
-            .find(|(k, _)| *k == "hardware.servo.frame_period")
-        {
-            if l.value <= 0.0 {
-                return self.error(
-                    "hardware.servo.frame_period",
-                    l.span.clone(),
-                    format!(
-                        "must be positive: a hobby servo reads one position per PWM frame, 0.02 s at 50 Hz (got {})",
-                        shortest(l.value)
                     ),
                 );
             }
