@@ -767,7 +767,46 @@ fn sweep_and_tune_messages_print_no_300_digits() {
         &dir,
         "tune --scenario s.toml --tune k2=1:1e308:1e308 --runs 2 --out t",
     );
-    assert_one_line_error(&o, &["tune.k2", "(got 1 in [1e308, 1e308])"]);
+    assert_one_line_error(
+        &o,
+        &["--tune k2=1:1e308:1e308:", "(got 1 in [1e308, 1e308])"],
+    );
+}
+
+/// `tune --tune` bounds errors were prefixed `tune.k2`, a key no file has:
+/// they name the option as written.
+#[test]
+fn tune_errors_name_the_option_as_written_not_a_tune_key() {
+    let dir = dir_with(
+        "careful-tune-option",
+        "s.toml",
+        "duration = 0.05\n[sweep]\n\"robot.shell_mass\" = { uniform = [2.4, 3.6] }\n",
+    );
+    for (tuned, needles) in [
+        (
+            "--tune k2=5:0:10",
+            &[
+                "--tune k2=5:0:10: needs 0 < lower <= start <= upper",
+                "(got 5 in [0, 10])",
+            ][..],
+        ),
+        (
+            "--tune k1=1:0.5:2 --tune k2=3:1:2",
+            &["--tune k2=3:1:2: needs", "(got 3 in [1, 2])"][..],
+        ),
+        (
+            "--tune k2=1:0.5:2 --tune k2=1:0.5:3",
+            &["--tune k2=1:0.5:3: k2 is tuned twice"][..],
+        ),
+    ] {
+        let o = run_line(
+            &dir,
+            &format!("tune --scenario s.toml {tuned} --runs 2 --out t"),
+        );
+        assert_one_line_error(&o, needles);
+        assert!(!stderr(&o).contains("tune.k"), "{}", stderr(&o));
+        assert!(!dir.join("t").exists());
+    }
 }
 
 /// `min-rate` and `reproduce` gave the step in full (`0.000…0001`, 300

@@ -224,28 +224,42 @@ impl TuneResult {
     }
 }
 
-/// Checks the tuned gains: names unique, 0 < lower ≤ start ≤ upper, all finite.
+/// Checks one tuned gain's bounds: 0 < lower ≤ start ≤ upper, all finite.
+/// The error says what is wrong, not which gain: the caller names it as its
+/// user wrote it (the CLI's `--tune k2=…`).
+pub fn check_bounds(g: &TunedGain) -> Result<(), String> {
+    let ok = [g.start, g.lower, g.upper].iter().all(|v| v.is_finite())
+        && g.lower > 0.0
+        && g.lower <= g.start
+        && g.start <= g.upper;
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "needs 0 < lower <= start <= upper, finite (got {} in [{}, {}])",
+            shortest(g.start),
+            shortest(g.lower),
+            shortest(g.upper)
+        ))
+    }
+}
+
+/// The index of the first gain named like an earlier one.
+pub fn repeated(gains: &[TunedGain]) -> Option<usize> {
+    (0..gains.len()).find(|&i| gains[..i].iter().any(|h| h.name == gains[i].name))
+}
+
+/// Checks the tuned gains: at least one, names unique, each's bounds
+/// ([`check_bounds`]); the error names the gain.
 pub fn validate(gains: &[TunedGain]) -> Result<(), String> {
     if gains.is_empty() {
         return Err("tune: no gain to tune".into());
     }
-    for (i, g) in gains.iter().enumerate() {
-        let ok = [g.start, g.lower, g.upper].iter().all(|v| v.is_finite())
-            && g.lower > 0.0
-            && g.lower <= g.start
-            && g.start <= g.upper;
-        if !ok {
-            return Err(format!(
-                "tune.{}: needs 0 < lower <= start <= upper, finite (got {} in [{}, {}])",
-                g.name,
-                shortest(g.start),
-                shortest(g.lower),
-                shortest(g.upper)
-            ));
-        }
-        if gains[..i].iter().any(|h| h.name == g.name) {
-            return Err(format!("tune.{}: listed twice", g.name));
-        }
+    for g in gains {
+        check_bounds(g).map_err(|e| format!("gain {}: {e}", g.name))?;
+    }
+    if let Some(i) = repeated(gains) {
+        return Err(format!("gain {}: listed twice", gains[i].name));
     }
     Ok(())
 }
@@ -845,6 +859,7 @@ mod tests {
             upper: 10.0,
         }];
         let e = validate(&g).unwrap_err();
-        assert!(e.starts_with("tune.k1:"), "{e}");
+        assert!(e.starts_with("gain k1: needs 0 < lower"), "{e}");
+        assert_eq!(e, format!("gain k1: {}", check_bounds(&g[0]).unwrap_err()));
     }
 }

@@ -7,8 +7,8 @@ use spherebot_core::gains::GainSet;
 use spherebot_core::Preset;
 use spherebot_lab::sweep::{check_capacity, run_sweep_on, Sweep};
 use spherebot_lab::tune::{
-    known_metric, max_evaluations, outcome_of, read_log_csv, tune, write_log_csv, Ceiling,
-    Objective, Score, TunedGain,
+    check_bounds, known_metric, max_evaluations, outcome_of, read_log_csv, repeated, tune,
+    write_log_csv, Ceiling, Objective, Score, TunedGain,
 };
 use spherebot_sim::batch::Engine;
 use spherebot_sim::files::{commit_all, stage_json, write_atomic, OutputDir, Staged};
@@ -177,7 +177,17 @@ pub fn run(args: &Args) -> Outcome {
         .iter()
         .map(|t| parse_tuned(t))
         .collect::<Result<_, _>>()?;
-    spherebot_lab::tune::validate(&gains)?;
+    // Each gain named by its option as written: no file has a `tune` table.
+    for (text, g) in args.tuned.iter().zip(&gains) {
+        check_bounds(g).map_err(|e| format!("--tune {}: {e}", text.trim()))?;
+    }
+    if let Some(i) = repeated(&gains) {
+        return Err(Failure::Error(format!(
+            "--tune {}: {} is tuned twice",
+            args.tuned[i].trim(),
+            gains[i].name
+        )));
+    }
     if !known_metric(&args.metric) {
         return Err(Failure::Error(format!(
             "--metric {}: no metric has this name",
