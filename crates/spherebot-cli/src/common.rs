@@ -289,3 +289,37 @@ pub fn check_trajectory_size(runs: &[(&Scenario, u64)], dir: &Path) -> Result<()
     }
     Ok(())
 }
+
+/// A sweep's table as the plot's sweep figures read it (spherebot-plot
+/// depends on the engine alone, not on the lab's types).
+pub struct SweepFigures<'a>(pub &'a spherebot_lab::sweep::SweepTable);
+
+impl spherebot_plot::sweep::SweepSource for SweepFigures<'_> {
+    fn scenario(&self) -> &str {
+        &self.0.scenario
+    }
+    fn controller(&self) -> &str {
+        &self.0.provenance.controller
+    }
+    fn preset(&self) -> &str {
+        &self.0.provenance.preset
+    }
+    fn requested(&self) -> u64 {
+        self.0.requested
+    }
+    fn success(&self) -> &[bool] {
+        self.0.success()
+    }
+    fn keys(&self) -> &[String] {
+        &self.0.keys
+    }
+    fn distribution(&self, column: usize) -> &str {
+        &self.0.distributions[column]
+    }
+    fn metric_values(&self, name: &str) -> Vec<Option<f64>> {
+        self.0.metric_values(name)
+    }
+    fn key_values(&self, column: usize) -> Vec<Option<f64>> {
+        self.0.key_values(column)
+    }
+}

@@ -19,7 +19,10 @@
 //!
 //! Text is drawn with DejaVu Sans, embedded in the library
 //! (`fonts/DejaVuSans.ttf`, licence in `fonts/LICENSE`), so no system font
-//! is needed or read. Non-finite samples, and samples beyond ±1e12, are
+//! is needed or read. The crate depends on the engine (spherebot-sim)
+//! alone: a sweep's and a tuning's figures read plain columns
+//! ([`sweep::SweepSource`], [`tune::Evaluation`]) that the caller (the CLI)
+//! fills from the lab's tables. Non-finite samples, and samples beyond ±1e12, are
 //! skipped (the line is broken there); axis ranges come from the data; a
 //! panel with nothing to draw says so.
 //!

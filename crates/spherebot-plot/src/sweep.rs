@@ -1,5 +1,7 @@
 //! Figures of a Monte-Carlo sweep (`spherebot sweep`), PNG and SVG, built
-//! as figure models from a [`SweepTable`].
+//! as figure models from a [`SweepSource`]: the lab's sweep table as the
+//! CLI hands it over, or plain columns ([`SweepRuns`]). The plot reads no
+//! lab type: it depends on the engine alone.
 //!
 //! | file stem | what |
 //! | --- | --- |
@@ -15,7 +17,6 @@
 use crate::axes::{padded_range, span, usable};
 use crate::figure::{Histogram, Scatter, SweepFigure};
 use crate::render;
-use spherebot_lab::sweep::SweepTable;
 use spherebot_sim::scenario::ControllerKind;
 use std::path::{Path, PathBuf};
 
@@ -33,10 +34,92 @@ pub const HISTOGRAM_METRICS: [&str; 5] = [
 /// The metric every swept key is plotted against by default.
 pub const SCATTER_METRIC: &str = "iae_x1";
 
+/// What the sweep figures read of a sweep, one entry per finished run.
+pub trait SweepSource {
+    /// The scenario's name.
+    fn scenario(&self) -> &str;
+    /// The controller's name as the provenance writes it (`uesmc`, `lqi`).
+    fn controller(&self) -> &str;
+    /// The gain preset's name as the provenance writes it (`paper`).
+    fn preset(&self) -> &str;
+    /// Runs asked for: more than finished when the sweep was interrupted.
+    fn requested(&self) -> u64;
+    /// Whether each finished run succeeded.
+    fn success(&self) -> &[bool];
+    /// The swept keys, in column order.
+    fn keys(&self) -> &[String];
+    /// The distribution of key `column`, as written.
+    fn distribution(&self, column: usize) -> &str;
+    /// The metric `name` of each finished run (`None`: null, or no such metric).
+    fn metric_values(&self, name: &str) -> Vec<Option<f64>>;
+    /// The value of key `column` in each finished run (`None`: not a number).
+    fn key_values(&self, column: usize) -> Vec<Option<f64>>;
+}
+
+/// A sweep as plain columns, one entry per finished run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SweepRuns {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The controller's name (`uesmc`, `lqi`, …).
+    pub controller: String,
+    /// The gain preset's name.
+    pub preset: String,
+    /// Runs asked for.
+    pub requested: u64,
+    /// Whether each finished run succeeded.
+    pub success: Vec<bool>,
+    /// The swept keys, in column order.
+    pub keys: Vec<String>,
+    /// The distribution of each key, as written.
+    pub distributions: Vec<String>,
+    /// Each key's value per run (`None`: not a number), in the keys' order.
+    pub key_values: Vec<Vec<Option<f64>>>,
+    /// Metrics by name, a value per run (`None`: null); a metric not
+    /// listed has no value in any run.
+    pub metrics: Vec<(String, Vec<Option<f64>>)>,
+}
+
+impl SweepSource for SweepRuns {
+    fn scenario(&self) -> &str {
+        &self.scenario
+    }
+    fn controller(&self) -> &str {
+        &self.controller
+    }
+    fn preset(&self) -> &str {
+        &self.preset
+    }
+    fn requested(&self) -> u64 {
+        self.requested
+    }
+    fn success(&self) -> &[bool] {
+        &self.success
+    }
+    fn keys(&self) -> &[String] {
+        &self.keys
+    }
+    fn distribution(&self, column: usize) -> &str {
+        self.distributions.get(column).map_or("", String::as_str)
+    }
+    fn metric_values(&self, name: &str) -> Vec<Option<f64>> {
+        self.metrics
+            .iter()
+            .find(|(m, _)| m == name)
+            .map_or_else(|| vec![None; self.success.len()], |(_, v)| v.clone())
+    }
+    fn key_values(&self, column: usize) -> Vec<Option<f64>> {
+        self.key_values
+            .get(column)
+            .cloned()
+            .unwrap_or_else(|| vec![None; self.success.len()])
+    }
+}
+
 /// Writes the histograms and scatter plots of a sweep as PNG and SVG into
 /// `dir` (created if missing) and returns the paths written, the swept keys
 /// against [`SCATTER_METRIC`]. Errors are one line naming the file that failed.
-pub fn write_sweep_figures(dir: &Path, result: &SweepTable) -> Result<Vec<PathBuf>, String> {
+pub fn write_sweep_figures(dir: &Path, result: &dyn SweepSource) -> Result<Vec<PathBuf>, String> {
     write_sweep_figures_against(dir, result, SCATTER_METRIC)
 }
 
@@ -44,7 +127,7 @@ pub fn write_sweep_figures(dir: &Path, result: &SweepTable) -> Result<Vec<PathBu
 /// (a name of `spherebot_sim::metrics::METRICS`).
 pub fn write_sweep_figures_against(
     dir: &Path,
-    result: &SweepTable,
+    result: &dyn SweepSource,
     scatter: &str,
 ) -> Result<Vec<PathBuf>, String> {
     render::prepare(dir)?;
@@ -88,34 +171,33 @@ fn file_part(key: &str) -> String {
 /// Who ran: the controller's label and, for a controller with the paper's
 /// gains, the preset (`UESMC, corrected gains`; `LQI`); a swept kind or
 /// preset says so.
-fn controller_note(result: &SweepTable) -> String {
-    let swept = |key: &str| result.keys.iter().any(|k| k == key);
+fn controller_note(result: &dyn SweepSource) -> String {
+    let swept = |key: &str| result.keys().iter().any(|k| k == key);
     if swept("controller.kind") {
         return "controller swept".into();
     }
-    let p = &result.provenance;
-    let Some(kind) = ControllerKind::from_name(&p.controller) else {
-        return p.controller.clone();
+    let Some(kind) = ControllerKind::from_name(result.controller()) else {
+        return result.controller().to_string();
     };
     // PID reads the same gains in every preset, LQI none: no preset in their titles.
     let has_preset = kind.reads_preset();
     match (has_preset, swept("controller.gains")) {
         (false, _) => kind.label().into(),
         (true, true) => format!("{}, gains swept", kind.label()),
-        (true, false) => format!("{}, {} gains", kind.label(), p.preset),
+        (true, false) => format!("{}, {} gains", kind.label(), result.preset()),
     }
 }
 
 /// The histograms of [`HISTOGRAM_METRICS`] then a scatter plot per numeric
 /// swept key.
-pub(crate) fn sweep_figures(result: &SweepTable, scatter: &str) -> Vec<SweepFigure> {
+pub(crate) fn sweep_figures(result: &dyn SweepSource, scatter: &str) -> Vec<SweepFigure> {
     let ok: Vec<bool> = result.success().to_vec();
     let n = ok.len();
     let failed = ok.iter().filter(|s| !**s).count();
-    let runs_note = if result.interrupted() {
+    let runs_note = if (n as u64) < result.requested() {
         format!(
             "{n} of {} runs (interrupted), {failed} failed",
-            result.requested
+            result.requested()
         )
     } else {
         format!("{n} runs, {failed} failed")
@@ -133,7 +215,7 @@ pub(crate) fn sweep_figures(result: &SweepTable, scatter: &str) -> Vec<SweepFigu
         let (range, bins) = bin(&tagged);
         out.push(SweepFigure::Histogram(Histogram {
             stem: format!("hist_{metric}"),
-            title: format!("Sweep {} ({who}): {metric}", result.scenario),
+            title: format!("Sweep {} ({who}): {metric}", result.scenario()),
             caption: caption(&runs_note, left_out),
             x_desc: axis_label(metric),
             range,
@@ -141,7 +223,7 @@ pub(crate) fn sweep_figures(result: &SweepTable, scatter: &str) -> Vec<SweepFigu
         }));
     }
     let y = result.metric_values(scatter);
-    for (column, key) in result.keys.iter().enumerate() {
+    for (column, key) in result.keys().iter().enumerate() {
         let x = result.key_values(column);
         if x.iter().all(Option::is_none) {
             continue; // not a numeric key
@@ -158,9 +240,12 @@ pub(crate) fn sweep_figures(result: &SweepTable, scatter: &str) -> Vec<SweepFigu
         let left_out = n - points.len();
         out.push(SweepFigure::Scatter(Scatter {
             stem: format!("scatter_{}", file_part(key)),
-            title: format!("Sweep {} ({who}): {scatter} against {key}", result.scenario),
+            title: format!(
+                "Sweep {} ({who}): {scatter} against {key}",
+                result.scenario()
+            ),
             caption: caption(
-                &format!("{runs_note}; {}", result.distributions[column]),
+                &format!("{runs_note}; {}", result.distribution(column)),
                 left_out,
             ),
             x_desc: key_label(key),

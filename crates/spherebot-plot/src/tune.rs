@@ -4,11 +4,30 @@
 //! failures dominate the cost: the failure rate (`convergence-failures`)
 //! and the objective's percentile over the successful runs
 //! (`convergence-metric`), each with the value of the best candidate so far.
+//! The input is plain numbers per evaluation ([`Evaluation`]): the caller
+//! converts the lab's tuning log.
 
 use crate::figure::Convergence;
 use crate::render;
-use spherebot_lab::tune::Evaluation;
 use std::path::{Path, PathBuf};
+
+/// One evaluation of a tuning search, as the figures read it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    /// 0-based, in the order made.
+    pub index: usize,
+    /// Runs made.
+    pub runs: u64,
+    /// Failed runs.
+    pub failures: u64,
+    /// The objective's percentile over the successful runs (infinite when
+    /// none succeeded).
+    pub metric: f64,
+    /// The tuner's cost (lower is better).
+    pub cost: f64,
+    /// The lowest cost so far, this one included.
+    pub best_cost: f64,
+}
 
 pub use crate::render::CONVERGENCE_SIZE;
 
@@ -34,7 +53,7 @@ fn series(ev: &[Evaluation], value: impl Fn(&Evaluation) -> f64) -> Vec<(f64, f6
     let mut best: Option<&Evaluation> = None;
     let mut points = Vec::new();
     for e in ev {
-        if best.is_none_or(|b| e.score.cost < b.score.cost) {
+        if best.is_none_or(|b| e.cost < b.cost) {
             best = Some(e);
         }
         let (v, b) = (value(e), best.map_or(f64::NAN, &value));
@@ -71,8 +90,8 @@ fn figure(
 pub(crate) fn convergence(ev: &[Evaluation]) -> Convergence {
     let points: Vec<(f64, f64, f64)> = ev
         .iter()
-        .filter(|e| e.score.cost.is_finite())
-        .map(|e| (e.index as f64, e.score.cost, e.best_cost))
+        .filter(|e| e.cost.is_finite())
+        .map(|e| (e.index as f64, e.cost, e.best_cost))
         .collect();
     figure(
         ev,
@@ -86,7 +105,7 @@ pub(crate) fn convergence(ev: &[Evaluation]) -> Convergence {
 
 /// The failed runs of each evaluation, %.
 pub(crate) fn failure_rate(ev: &[Evaluation]) -> Convergence {
-    let rate = |e: &Evaluation| 100.0 * e.score.failures as f64 / e.score.runs.max(1) as f64;
+    let rate = |e: &Evaluation| 100.0 * e.failures as f64 / e.runs.max(1) as f64;
     figure(
         ev,
         "convergence-failures",
@@ -105,27 +124,21 @@ pub(crate) fn metric(ev: &[Evaluation]) -> Convergence {
         "tune: objective metric of each evaluation",
         "percentile of the metric over the successful runs; line: the best candidate so far",
         "metric",
-        series(ev, |e| e.score.metric),
+        series(ev, |e| e.metric),
     )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use spherebot_lab::tune::Score;
 
     fn evaluation(index: usize, cost: f64, best_cost: f64) -> Evaluation {
         Evaluation {
             index,
-            gains: vec![1.0],
-            score: Score {
-                runs: 10,
-                failures: 0,
-                metric: 1.0,
-                ceiling_medians: Vec::new(),
-                violations: 0,
-                cost,
-            },
+            runs: 10,
+            failures: 0,
+            metric: 1.0,
+            cost,
             best_cost,
         }
     }
@@ -154,12 +167,12 @@ mod tests {
             evaluation(1, 2.9, 2.9),
             evaluation(2, 3.2, 2.9),
         ];
-        ev[0].score.failures = 3;
-        ev[1].score.failures = 2;
-        ev[2].score.failures = 3;
-        ev[0].score.metric = 1.0;
-        ev[1].score.metric = 0.9;
-        ev[2].score.metric = f64::INFINITY;
+        ev[0].failures = 3;
+        ev[1].failures = 2;
+        ev[2].failures = 3;
+        ev[0].metric = 1.0;
+        ev[1].metric = 0.9;
+        ev[2].metric = f64::INFINITY;
         let f = failure_rate(&ev);
         assert_eq!(
             f.points,

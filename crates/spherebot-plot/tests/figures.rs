@@ -313,45 +313,30 @@ fn path_figures_are_written_and_drawn() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A sweep table of `n` runs of `controller` over one swept key, every
-/// metric `metric(i)` (an empty cell for `None`), run i failed when i % 5 = 0.
+/// A sweep of `n` runs of `controller` over one swept key, every metric
+/// `metric(i)` (`None`: null), run i failed when i % 5 = 0.
 fn sweep_table(
     controller: spherebot_sim::scenario::ControllerKind,
     n: u32,
     metric: impl Fn(u32) -> Option<f64>,
-) -> spherebot_lab::sweep::SweepTable {
-    use spherebot_lab::sweep::{csv_header, SweepTable};
+) -> spherebot_plot::sweep::SweepRuns {
     use spherebot_sim::metrics::METRICS;
-    let mut scenario = spherebot_sim::scenario::Scenario::section4();
-    scenario.controller.kind = controller;
-    let provenance = spherebot_sim::report::Provenance::new(&scenario, None, 1);
-    let keys = vec!["robot.shell_mass".to_string()];
-    let mut table = SweepTable::new(
-        "robustness".into(),
-        1,
-        keys.clone(),
-        vec!["uniform(1, 2)".into()],
-        u64::from(n),
-        provenance,
-    );
-    for i in 0..n {
-        let cells: Vec<String> = csv_header(&keys)
+    spherebot_plot::sweep::SweepRuns {
+        scenario: "robustness".into(),
+        controller: controller.name().into(),
+        preset: "paper".into(),
+        requested: u64::from(n),
+        success: (0..n).map(|i| i % 5 != 0).collect(),
+        keys: vec!["robot.shell_mass".into()],
+        distributions: vec!["uniform(1, 2)".into()],
+        key_values: vec![(0..n)
+            .map(|i| Some(1.0 + f64::from(i) / f64::from(n)))
+            .collect()],
+        metrics: METRICS
             .iter()
-            .map(|h| match h.as_str() {
-                "run" | "seed" => i.to_string(),
-                "robot.shell_mass" => format!("{}", 1.0 + f64::from(i) / f64::from(n)),
-                "success" => (i % 5 != 0).to_string(),
-                "failure" if i % 5 == 0 => "diverged".into(),
-                "diverged" => "false".into(),
-                m if METRICS.iter().any(|x| x.name == m) => {
-                    metric(i).map_or(String::new(), |v| v.to_string())
-                }
-                _ => String::new(),
-            })
-            .collect();
-        table.push_cells(&cells).unwrap();
+            .map(|m| (m.name.to_string(), (0..n).map(&metric).collect()))
+            .collect(),
     }
-    table
 }
 
 /// A sweep's figures name the controller (LQI has no gain preset), and

@@ -301,3 +301,36 @@ fn the_engine_and_the_sitl_do_not_depend_on_the_lab() {
         );
     }
 }
+
+/// The figures depend on the engine alone: spherebot-plot's manifest names
+/// spherebot-sim and not spherebot-lab (nor do its tests), and no source or
+/// test of it names a lab type; the CLI hands a sweep's table and a
+/// tuning's log over as plain columns (`plot::sweep::SweepSource`,
+/// `plot::tune::Evaluation`).
+#[test]
+fn plot_does_not_depend_on_the_lab() {
+    let manifest = workspace().join("crates/spherebot-plot/Cargo.toml");
+    let deps = common::dependencies(&manifest);
+    assert!(deps.iter().any(|d| d == "spherebot-sim"), "{deps:?}");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    assert!(
+        !text
+            .lines()
+            .any(|l| l.trim_start().starts_with("spherebot-lab")),
+        "crates/spherebot-plot/Cargo.toml names spherebot-lab:\n{text}"
+    );
+    for dir in ["src", "tests", "src/render"] {
+        let dir = workspace().join("crates/spherebot-plot").join(dir);
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "rs") {
+                let code = std::fs::read_to_string(&p).unwrap();
+                assert!(
+                    !code.contains("spherebot_lab"),
+                    "{} uses the lab",
+                    p.display()
+                );
+            }
+        }
+    }
+}

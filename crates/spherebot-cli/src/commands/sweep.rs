@@ -202,8 +202,12 @@ pub fn run(args: &Args) -> Outcome {
         remove_stale_dir(&figures_dir);
     } else {
         replace_dir(&figures_dir, |dir| {
-            spherebot_plot::sweep::write_sweep_figures_against(dir, &table, &args.scatter)
-                .map(|_| ())
+            spherebot_plot::sweep::write_sweep_figures_against(
+                dir,
+                &crate::common::SweepFigures(&table),
+                &args.scatter,
+            )
+            .map(|_| ())
         })
         .map_err(|e| {
             Failure::Error(format!(

@@ -34,7 +34,8 @@ pub fn run(args: &Args) -> Outcome {
         ""
     } else {
         replace_dir(&figures_dir, |dir| {
-            spherebot_plot::sweep::write_sweep_figures(dir, &table).map(|_| ())
+            spherebot_plot::sweep::write_sweep_figures(dir, &crate::common::SweepFigures(&table))
+                .map(|_| ())
         })
         .map_err(|e| {
             format!(

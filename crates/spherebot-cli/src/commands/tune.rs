@@ -468,8 +468,20 @@ pub fn run(args: &Args) -> Outcome {
     let mut log = Staged::create(&log_path)?;
     write_log_csv(log.writer(), &gains, &objective, &result.evaluations)
         .map_err(|e| Failure::Error(format!("cannot write {}: {e}", log_path.display())))?;
-    spherebot_plot::tune::write_convergence(out.path(), &result.evaluations)
-        .map_err(Failure::Error)?;
+    // The figures read plain numbers: spherebot-plot knows no lab type.
+    let figure_input: Vec<spherebot_plot::tune::Evaluation> = result
+        .evaluations
+        .iter()
+        .map(|e| spherebot_plot::tune::Evaluation {
+            index: e.index,
+            runs: e.score.runs,
+            failures: e.score.failures,
+            metric: e.score.metric,
+            cost: e.score.cost,
+            best_cost: e.best_cost,
+        })
+        .collect();
+    spherebot_plot::tune::write_convergence(out.path(), &figure_input).map_err(Failure::Error)?;
     // tuned.toml is the text that was tuned, not the file as it is now.
     let mut doc: toml::Table = sweep
         .text()
