@@ -671,7 +671,8 @@ pub(super) struct ServoDoc {
     pub deadband: Option<Leaf<f64>>,
     /// rad.
     pub range: Option<Leaf<f64>>,
-    /// s, > 0: the servo reads one position per PWM frame.
+    /// s, in [0.001, 0.05] (spherebot_core::hardware::LIMITS): the servo
+    /// reads one position per PWM frame.
     pub frame_period: Option<Leaf<f64>>,
 }
 
