@@ -449,6 +449,28 @@ fn hardware_values_outside_their_physical_range_are_refused() {
     ] {
         assert_one_line_error(&check(text, &[]), needles);
     }
+    // Every key of the hardware tables (as `check` writes them out) has a range.
+    let o = check("[hardware]\n", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let resolved: toml::Table = String::from_utf8_lossy(&o.stdout).parse().unwrap();
+    let mut keys = Vec::new();
+    for (name, value) in resolved["hardware"].as_table().unwrap() {
+        match value.as_table() {
+            Some(part) => keys.extend(part.keys().map(|k| format!("hardware.{name}.{k}"))),
+            None => keys.push(format!("hardware.{name}")),
+        }
+    }
+    assert_eq!(
+        keys.len(),
+        spherebot_core::hardware::LIMITS.len(),
+        "{keys:?}"
+    );
+    for key in &keys {
+        assert!(
+            spherebot_core::hardware::Limits::of(key).is_some(),
+            "{key} has no range"
+        );
+    }
     let hardware = std::fs::read_to_string(repo_file("docs/HARDWARE.md")).unwrap();
     let section = &hardware[hardware.find("## Scenario keys").unwrap()..];
     let section = &section[..section[3..].find("\n## ").unwrap()];
