@@ -312,16 +312,28 @@ fn simulate_exits_3_when_the_controller_held_every_sample() {
 
 #[test]
 fn a_cross_check_blames_the_key_written_and_gives_the_figures() {
-    let o = check("[hardware.motor]\nrated_voltage = 1e-300\n", &[]);
+    // 1 V is inside the rated voltage's range, but no 1 V motor with the
+    // default's other figures gives its stall torque.
+    let o = check("[hardware.motor]\nrated_voltage = 1\n", &[]);
     assert_one_line_error(
         &o,
         &[
             "s.toml:2: hardware.motor.rated_voltage:",
             "gearbox efficiency",
-            "(got 1e-300)",
+            "(got 1)",
         ],
     );
     assert!(!stderr(&o).contains("stall_torque:"), "{}", stderr(&o));
+    // 1e-300 V is outside it: the range, not the cross-check.
+    let o = check("[hardware.motor]\nrated_voltage = 1e-300\n", &[]);
+    assert_one_line_error(
+        &o,
+        &[
+            "s.toml:2: hardware.motor.rated_voltage:",
+            "[1, 60] V",
+            "(got 1e-300)",
+        ],
+    );
 }
 
 #[test]
@@ -395,6 +407,106 @@ fn nonsense_hardware_values_are_refused() {
     ] {
         let o = check(text, &[]);
         assert_one_line_error(&o, &[key]);
+    }
+}
+
+/// A figure no part of its class has (a servo range past a half-turn each
+/// way, a dead band as wide as the range, a 1 GV battery) is refused in one
+/// line naming the key, the value and the range; every figure at the edge
+/// of its range is accepted; docs/HARDWARE.md lists every range as the
+/// messages write it.
+#[test]
+fn hardware_values_outside_their_physical_range_are_refused() {
+    for (text, needles) in [
+        (
+            "[hardware.servo]\nrange = 10\n",
+            &["hardware.servo.range", "(0, π] rad", "(got 10)"][..],
+        ),
+        (
+            "[hardware.servo]\nrange = 0.5\ndeadband = 0.6\n",
+            &[
+                "hardware.servo.deadband",
+                "deadband = 0.6 rad",
+                "range = 0.5 rad",
+            ][..],
+        ),
+        (
+            "[hardware]\nbattery_voltage = 1e9\n",
+            &["hardware.battery_voltage", "[1, 60] V", "(got 1000000000)"][..],
+        ),
+        (
+            "[hardware.servo]\nframe_period = 0.2\n",
+            &[
+                "hardware.servo.frame_period",
+                "[0.001, 0.05] s",
+                "(got 0.2)",
+            ][..],
+        ),
+        (
+            "[hardware.motor]\ngear_ratio = 0.5\n",
+            &["hardware.motor.gear_ratio", "[1, 10000]", "(got 0.5)"][..],
+        ),
+    ] {
+        assert_one_line_error(&check(text, &[]), needles);
+    }
+    // Every key of the hardware tables (as `check` writes them out) has a range.
+    let o = check("[hardware]\n", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let resolved: toml::Table = String::from_utf8_lossy(&o.stdout).parse().unwrap();
+    let mut keys = Vec::new();
+    for (name, value) in resolved["hardware"].as_table().unwrap() {
+        match value.as_table() {
+            Some(part) => keys.extend(part.keys().map(|k| format!("hardware.{name}.{k}"))),
+            None => keys.push(format!("hardware.{name}")),
+        }
+    }
+    assert_eq!(
+        keys.len(),
+        spherebot_core::hardware::LIMITS.len(),
+        "{keys:?}"
+    );
+    for key in &keys {
+        assert!(
+            spherebot_core::hardware::Limits::of(key).is_some(),
+            "{key} has no range"
+        );
+    }
+    let hardware = std::fs::read_to_string(repo_file("docs/HARDWARE.md")).unwrap();
+    let section = &hardware[hardware.find("## Scenario keys").unwrap()..];
+    let section = &section[..section[3..].find("\n## ").unwrap()];
+    for l in &spherebot_core::hardware::LIMITS {
+        let (table, key) = l.key.rsplit_once('.').unwrap();
+        let row = section
+            .lines()
+            .find(|r| r.starts_with(&format!("| `{table}` | `{key}` |")))
+            .unwrap_or_else(|| panic!("{} not listed in docs/HARDWARE.md", l.key));
+        assert!(row.contains(&format!("| {l} |")), "{row}: not {l}");
+        // Both edges of a range are inside it (the lower one when allowed).
+        for x in [l.low, l.high] {
+            if x == l.low && !l.low_allowed {
+                continue;
+            }
+            let mut text = format!("[{table}]\n{key} = {x:?}\n");
+            if l.key == "hardware.servo.deadband" {
+                text = format!("[hardware.servo]\ndeadband = {x:?}\nrange = 3.141592653589793\n");
+                if x == l.high {
+                    continue;
+                }
+            }
+            if l.key == "hardware.motor.no_load_current" && x == l.high {
+                continue;
+            }
+            let o = check(&text, &[]);
+            if !o.status.success() {
+                // The cross-checks of the motor's figures may refuse an edge
+                // the default others disagree with, naming the cross-check.
+                let e = stderr(&o);
+                assert!(
+                    e.contains("disagree") || e.contains("must be below the stall current"),
+                    "{text}: {e}"
+                );
+            }
+        }
     }
 }
 
@@ -677,7 +789,46 @@ fn sweep_and_tune_messages_print_no_300_digits() {
         &dir,
         "tune --scenario s.toml --tune k2=1:1e308:1e308 --runs 2 --out t",
     );
-    assert_one_line_error(&o, &["tune.k2", "(got 1 in [1e308, 1e308])"]);
+    assert_one_line_error(
+        &o,
+        &["--tune k2=1:1e308:1e308:", "(got 1 in [1e308, 1e308])"],
+    );
+}
+
+/// `tune --tune` bounds errors were prefixed `tune.k2`, a key no file has:
+/// they name the option as written.
+#[test]
+fn tune_errors_name_the_option_as_written_not_a_tune_key() {
+    let dir = dir_with(
+        "careful-tune-option",
+        "s.toml",
+        "duration = 0.05\n[sweep]\n\"robot.shell_mass\" = { uniform = [2.4, 3.6] }\n",
+    );
+    for (tuned, needles) in [
+        (
+            "--tune k2=5:0:10",
+            &[
+                "--tune k2=5:0:10: needs 0 < lower <= start <= upper",
+                "(got 5 in [0, 10])",
+            ][..],
+        ),
+        (
+            "--tune k1=1:0.5:2 --tune k2=3:1:2",
+            &["--tune k2=3:1:2: needs", "(got 3 in [1, 2])"][..],
+        ),
+        (
+            "--tune k2=1:0.5:2 --tune k2=1:0.5:3",
+            &["--tune k2=1:0.5:3: k2 is tuned twice"][..],
+        ),
+    ] {
+        let o = run_line(
+            &dir,
+            &format!("tune --scenario s.toml {tuned} --runs 2 --out t"),
+        );
+        assert_one_line_error(&o, needles);
+        assert!(!stderr(&o).contains("tune.k"), "{}", stderr(&o));
+        assert!(!dir.join("t").exists());
+    }
 }
 
 /// `min-rate` and `reproduce` gave the step in full (`0.000…0001`, 300

@@ -7,8 +7,8 @@ use spherebot_core::gains::GainSet;
 use spherebot_core::Preset;
 use spherebot_lab::sweep::{check_capacity, run_sweep_on, Sweep};
 use spherebot_lab::tune::{
-    known_metric, max_evaluations, outcome_of, read_log_csv, tune, write_log_csv, Ceiling,
-    Objective, Score, TunedGain,
+    check_bounds, known_metric, max_evaluations, outcome_of, read_log_csv, repeated, tune,
+    write_log_csv, Ceiling, Objective, Score, TunedGain,
 };
 use spherebot_sim::batch::Engine;
 use spherebot_sim::files::{commit_all, stage_json, write_atomic, OutputDir, Staged};
@@ -177,7 +177,17 @@ pub fn run(args: &Args) -> Outcome {
         .iter()
         .map(|t| parse_tuned(t))
         .collect::<Result<_, _>>()?;
-    spherebot_lab::tune::validate(&gains)?;
+    // Each gain named by its option as written: no file has a `tune` table.
+    for (text, g) in args.tuned.iter().zip(&gains) {
+        check_bounds(g).map_err(|e| format!("--tune {}: {e}", text.trim()))?;
+    }
+    if let Some(i) = repeated(&gains) {
+        return Err(Failure::Error(format!(
+            "--tune {}: {} is tuned twice",
+            args.tuned[i].trim(),
+            gains[i].name
+        )));
+    }
     if !known_metric(&args.metric) {
         return Err(Failure::Error(format!(
             "--metric {}: no metric has this name",
@@ -458,8 +468,20 @@ pub fn run(args: &Args) -> Outcome {
     let mut log = Staged::create(&log_path)?;
     write_log_csv(log.writer(), &gains, &objective, &result.evaluations)
         .map_err(|e| Failure::Error(format!("cannot write {}: {e}", log_path.display())))?;
-    spherebot_plot::tune::write_convergence(out.path(), &result.evaluations)
-        .map_err(Failure::Error)?;
+    // The figures read plain numbers: spherebot-plot knows no lab type.
+    let figure_input: Vec<spherebot_plot::tune::Evaluation> = result
+        .evaluations
+        .iter()
+        .map(|e| spherebot_plot::tune::Evaluation {
+            index: e.index,
+            runs: e.score.runs,
+            failures: e.score.failures,
+            metric: e.score.metric,
+            cost: e.score.cost,
+            best_cost: e.best_cost,
+        })
+        .collect();
+    spherebot_plot::tune::write_convergence(out.path(), &figure_input).map_err(Failure::Error)?;
     // tuned.toml is the text that was tuned, not the file as it is now.
     let mut doc: toml::Table = sweep
         .text()
