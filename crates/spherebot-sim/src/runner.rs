@@ -17,7 +17,7 @@
 //! ```
 
 use crate::error::RunError;
-use crate::log::RunLog;
+use crate::log::{Row, RunLog};
 use crate::metrics::{Accumulator, Metrics};
 use crate::run::{simulate_image, simulate_until, Image};
 use crate::scenario::{ControllerKind, Scenario};
@@ -105,25 +105,9 @@ pub fn run_scenario<F: Real>(
     scenario: &Scenario,
     sink: &mut dyn RowSink,
 ) -> Result<RunResult, RunError> {
-    let mut acc = accumulator_for(scenario);
-    let every = (scenario.output_period / scenario.step).round().max(1.0) as u64;
-    let mut k = 0u64;
-    let (log, failed) = simulate_until::<F, RunError>(scenario, |row| {
-        acc.push(row);
-        if k.is_multiple_of(every) {
-            if let Err(e) = sink.push(k / every, row) {
-                return ControlFlow::Break(e);
-            }
-        }
-        k += 1;
-        ControlFlow::Continue(())
-    })?;
-    if let Some(e) = failed {
-        return Err(e);
-    }
-    let mut metrics = acc.finish(log.asin_clamps, log.faults, log.diverged.as_ref());
-    metrics.onboard = log.onboard.clone();
-    Ok(RunResult { log, metrics })
+    let mut stream = Streamed::new(scenario, sink);
+    let run = simulate_until::<F, RunError>(scenario, |row| stream.push(row));
+    stream.finish(run)
 }
 
 /// Runs a scenario keeping every row in memory (tests and short runs): the
@@ -143,22 +127,54 @@ pub fn run_image_scenario(
     image: &mut dyn Image,
     sink: &mut dyn RowSink,
 ) -> Result<RunResult, RunError> {
-    let mut acc = accumulator_for(scenario);
-    let every = (scenario.output_period / scenario.step).round().max(1.0) as u64;
-    let mut k = 0u64;
-    let (log, failed) = simulate_image::<RunError>(scenario, image, |row| {
-        acc.push(row);
-        if k.is_multiple_of(every) {
-            if let Err(e) = sink.push(k / every, row) {
+    let mut stream = Streamed::new(scenario, sink);
+    let run = simulate_image::<RunError>(scenario, image, |row| stream.push(row));
+    stream.finish(run)
+}
+
+/// A run's rows on their way out: every row to the metrics, every
+/// `output_period`'s to the sink; a sink's failure ends the run and is its
+/// error.
+struct Streamed<'a> {
+    acc: Accumulator,
+    sink: &'a mut dyn RowSink,
+    every: u64,
+    k: u64,
+}
+
+impl<'a> Streamed<'a> {
+    fn new(scenario: &Scenario, sink: &'a mut dyn RowSink) -> Self {
+        Self {
+            acc: accumulator_for(scenario),
+            sink,
+            every: (scenario.output_period / scenario.step).round().max(1.0) as u64,
+            k: 0,
+        }
+    }
+
+    fn push(&mut self, row: &Row) -> ControlFlow<RunError> {
+        self.acc.push(row);
+        if self.k.is_multiple_of(self.every) {
+            if let Err(e) = self.sink.push(self.k / self.every, row) {
                 return ControlFlow::Break(e);
             }
         }
-        k += 1;
+        self.k += 1;
         ControlFlow::Continue(())
-    })?;
-    if let Some(e) = failed {
-        return Err(e);
     }
-    let metrics = acc.finish(log.asin_clamps, log.faults, log.diverged.as_ref());
-    Ok(RunResult { log, metrics })
+
+    fn finish(
+        self,
+        run: Result<(RunLog, Option<RunError>), RunError>,
+    ) -> Result<RunResult, RunError> {
+        let (log, failed) = run?;
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        let mut metrics = self
+            .acc
+            .finish(log.asin_clamps, log.faults, log.diverged.as_ref());
+        metrics.onboard = log.onboard.clone();
+        Ok(RunResult { log, metrics })
+    }
 }

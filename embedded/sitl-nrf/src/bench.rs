@@ -27,9 +27,8 @@
 
 use crate::elf::Image;
 use crate::nrf::{self, Periph, CLOCK_HZ, UART_BYTE};
-use spherebot_core::controller::Faults;
 use spherebot_link::{
-    faults, Command, Decoder, Message, Poll, Session, Setpoint, Telemetry, TELEMETRY_FRAME,
+    Command, Decoder, Message, Poll, Session, Setpoint, Telemetry, TELEMETRY_FRAME,
 };
 use spherebot_sim::imu::Imu;
 use spherebot_sim::log::Row;
@@ -578,15 +577,7 @@ impl ImageInLoop for Board<'_> {
     }
 
     fn columns(&self) -> Option<Columns> {
-        self.latest.map(|f| Columns {
-            estimate: f.estimate.map(f64::from),
-            pendulum_reference: f.reference.map(f64::from),
-            faults: Faults {
-                asin_clamp: [f.faults & faults::ASIN_CLAMP != 0; 2],
-                non_finite_input: f.faults & faults::CONTROLLER_HELD != 0,
-                non_finite_output: false,
-            },
-        })
+        self.latest.as_ref().map(Columns::of_telemetry)
     }
 }
 

@@ -37,7 +37,6 @@ use crate::encoder::Encoder;
 use crate::mpu6050::{Health, Mpu6050};
 use crate::simavr::{self, ioctl, state, twi, Avr, CLOCK_HZ};
 use simavr_ffi as ffi;
-use spherebot_core::controller::Faults;
 use spherebot_core::State;
 use spherebot_link::board::PERIOD_MS;
 use spherebot_link::{
@@ -760,15 +759,7 @@ impl ImageInLoop for Board {
     fn columns(&self) -> Option<Columns> {
         // SAFETY: as in `w`, read only.
         let w = unsafe { &*self.world };
-        w.latest.map(|f| Columns {
-            estimate: f.estimate.map(f64::from),
-            pendulum_reference: f.reference.map(f64::from),
-            faults: Faults {
-                asin_clamp: [f.faults & faults::ASIN_CLAMP != 0; 2],
-                non_finite_input: f.faults & faults::CONTROLLER_HELD != 0,
-                non_finite_output: false,
-            },
-        })
+        w.latest.as_ref().map(Columns::of_telemetry)
     }
 }
 

@@ -39,6 +39,7 @@ use crate::scenario::Scenario;
 use crate::servo::Servo;
 use spherebot_core::controller::Faults;
 use spherebot_core::State;
+use spherebot_link::{faults, Telemetry};
 use std::ops::ControlFlow;
 
 /// The plant as an image's sensors see it at the current step.
@@ -89,6 +90,22 @@ pub struct Columns {
     pub pendulum_reference: [f64; 2],
     /// The controller's fault flags.
     pub faults: Faults,
+}
+
+impl Columns {
+    /// The columns a firmware's telemetry frame carries (docs/FIRMWARE.md):
+    /// its Ξ̂ and references, the (16) clamp and the held output as faults.
+    pub fn of_telemetry(frame: &Telemetry) -> Self {
+        Self {
+            estimate: frame.estimate.map(f64::from),
+            pendulum_reference: frame.reference.map(f64::from),
+            faults: Faults {
+                asin_clamp: [frame.faults & faults::ASIN_CLAMP != 0; 2],
+                non_finite_input: frame.faults & faults::CONTROLLER_HELD != 0,
+                non_finite_output: false,
+            },
+        }
+    }
 }
 
 /// An external sampled controller: a firmware image on an emulator.
