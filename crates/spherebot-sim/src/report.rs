@@ -100,6 +100,32 @@ pub struct MetricsReport<'a> {
 }
 
 impl<'a> MetricsReport<'a> {
+    /// metrics.json of a firmware image's run, as the SITLs write it: this
+    /// report and the image that ran under `firmware` (its ELF's SHA-256,
+    /// features, controller, preset, period and, where the emulator read
+    /// it, its identity line).
+    pub fn with_firmware(
+        &self,
+        identity: &crate::run::Identity,
+        line: Option<&str>,
+    ) -> Result<serde_json::Value, String> {
+        let mut value = serde_json::to_value(self).map_err(|e| format!("metrics.json: {e}"))?;
+        let mut firmware = serde_json::json!({
+            "sha256": identity.sha256,
+            "features": identity.features,
+            "controller": identity.controller.name(),
+            "preset": identity.preset.name(),
+            "period": identity.period,
+        });
+        if let (Some(line), Some(f)) = (line, firmware.as_object_mut()) {
+            f.insert("identity".into(), line.into());
+        }
+        if let Some(m) = value.as_object_mut() {
+            m.insert("firmware".into(), firmware);
+        }
+        Ok(value)
+    }
+
     /// The report of `metrics` from `provenance`.
     pub fn new(provenance: Provenance, metrics: &'a Metrics) -> Self {
         Self {

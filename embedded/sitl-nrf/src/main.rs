@@ -88,21 +88,8 @@ fn real_main() -> Result<bool, String> {
     write_trajectory_csv(&r.rows, s.output_period, trajectory.writer())
         .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     let provenance = Provenance::of_file(&s, &scenario_path, s.sensor.seed);
-    let mut metrics = serde_json::to_value(MetricsReport::new(provenance, &r.metrics))
-        .map_err(|e| format!("metrics.json: {e}"))?;
-    if let Some(m) = metrics.as_object_mut() {
-        m.insert(
-            "firmware".into(),
-            serde_json::json!({
-                "sha256": identity.sha256,
-                "features": identity.features,
-                "controller": identity.controller.name(),
-                "preset": identity.preset.name(),
-                "period": identity.period,
-                "identity": r.identity,
-            }),
-        );
-    }
+    let metrics =
+        MetricsReport::new(provenance, &r.metrics).with_firmware(&identity, Some(&r.identity))?;
     let metrics = stage_json(&metrics, &out.join("metrics.json"))?;
     let timing = serde_json::json!({
         "identity": r.identity,

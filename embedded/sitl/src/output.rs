@@ -195,20 +195,7 @@ pub fn write_all(
     let provenance = Provenance::of_file(scenario, scenario_path, scenario.sensor.seed);
     // simulate's report, and the image that ran: its file's SHA-256 and
     // its features (the controller and preset are the provenance's).
-    let mut metrics = serde_json::to_value(MetricsReport::new(provenance, &run.metrics))
-        .map_err(|e| format!("metrics.json: {e}"))?;
-    if let Some(m) = metrics.as_object_mut() {
-        m.insert(
-            "firmware".into(),
-            serde_json::json!({
-                "sha256": identity.sha256,
-                "features": identity.features,
-                "controller": identity.controller.name(),
-                "preset": identity.preset.name(),
-                "period": identity.period,
-            }),
-        );
-    }
+    let metrics = MetricsReport::new(provenance, &run.metrics).with_firmware(identity, None)?;
     let metrics = stage_json(&metrics, &out.join("metrics.json"))?;
     let path = out.join("telemetry.csv");
     let mut telemetry = Staged::create(&path)?;
