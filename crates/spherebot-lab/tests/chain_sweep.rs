@@ -8,7 +8,7 @@
 #[path = "../../spherebot-sim/tests/common/mod.rs"]
 mod common;
 
-use spherebot_lab::sweep::{run_sweep, Sweep};
+use spherebot_lab::sweep::{run_sweep, RunRecord, Sweep};
 use std::sync::atomic::AtomicBool;
 
 /// Every robot survives the start and the first friction ramp and keeps
@@ -24,12 +24,7 @@ use std::sync::atomic::AtomicBool;
 fn robots_off_the_model_balance_through_the_chain_from_switch_on() {
     let text = common::read_repo_file("scenarios/robustness-chain.toml")
         .replace("duration = 20.0", "duration = 10.0");
-    let sweep = Sweep::from_toml_str(&text).unwrap();
-    let stop = AtomicBool::new(false);
-    let result = run_sweep(&sweep, 6, 1, &stop, &|_| {});
-    assert_eq!(result.runs.len(), 6);
-    for r in &result.runs {
-        assert!(r.success(), "run {}: {}", r.index, r.reason());
+    for r in &six_robots_survive(&text) {
         let m = r.metrics.as_ref().unwrap();
         let e6 = m.max_abs_e6_after_6s.unwrap();
         assert!(e6 <= 0.5, "run {}: max|e6| after 6 s {e6}", r.index);
@@ -54,14 +49,21 @@ fn robots_off_the_model_keep_their_tilt_on_the_3d_plant() {
     let text = common::read_repo_file("scenarios/robustness-chain.toml")
         .replace("duration = 20.0", "duration = 10.0")
         .replace("[initial]\n", "[plant]\nkind = \"3d\"\n\n[initial]\n");
-    let sweep = Sweep::from_toml_str(&text).unwrap();
+    for r in &six_robots_survive(&text) {
+        let path = r.metrics.as_ref().unwrap().path.unwrap();
+        let tilt = path.tilt_max_after_6s.unwrap();
+        assert!(tilt <= 0.1, "run {}: tilt after 6 s {tilt}", r.index);
+    }
+}
+
+/// The first six robots of the sweep `text`, each checked to have survived.
+fn six_robots_survive(text: &str) -> Vec<RunRecord> {
+    let sweep = Sweep::from_toml_str(text).unwrap();
     let stop = AtomicBool::new(false);
     let result = run_sweep(&sweep, 6, 1, &stop, &|_| {});
     assert_eq!(result.runs.len(), 6);
     for r in &result.runs {
         assert!(r.success(), "run {}: {}", r.index, r.reason());
-        let path = r.metrics.as_ref().unwrap().path.unwrap();
-        let tilt = path.tilt_max_after_6s.unwrap();
-        assert!(tilt <= 0.1, "run {}: tilt after 6 s {tilt}", r.index);
     }
+    result.runs
 }
