@@ -1,7 +1,8 @@
 //! # spherebot-link
 //!
 //! The serial link between a spherebot robot's firmware and a PC: commands
-//! (PC → robot) and telemetry (robot → PC), each a frame
+//! (PC → robot) and, robot → PC, telemetry and the boot frame (what the
+//! image is: [`boot`]), each a frame
 //!
 //! ```text
 //! 0xA5 0x5A | kind u8 | len u8 | payload (len bytes) | CRC-16 (LE)
@@ -34,13 +35,16 @@
 #![deny(missing_docs)]
 
 pub mod board;
+pub mod boot;
 pub mod command;
 pub mod decoder;
 pub mod frame;
 pub mod health;
 pub mod session;
 pub mod telemetry;
+pub mod uplink;
 
+pub use boot::{Boot, Incompatible, BOOT_FRAME, LINK_VERSION};
 pub use command::{
     setpoint_in_range, Command, BRINGUP_DUTY_MAX, COMMAND_FRAME_MAX, JOG_HALF_US,
     MAX_SETPOINT_LEAN, MAX_SETPOINT_VELOCITY,
@@ -51,3 +55,4 @@ pub use health::{fault_names, LinkHealth};
 pub use session::{Poll, Session};
 pub use spherebot_core::controller::Setpoint;
 pub use telemetry::{faults, Mode, Telemetry, TELEMETRY_FRAME, TELEMETRY_PAYLOAD};
+pub use uplink::{Uplink, UPLINK_FRAME_MAX};

@@ -10,6 +10,8 @@ pub struct BusError;
 
 /// The board's peripherals as the application drives them.
 pub trait Board {
+    /// Which board this is (the boot frame's and the identity line's `board`).
+    const ID: spherebot_link::boot::BoardId;
     /// Writes `bytes` to the I²C device at 7-bit `address`.
     fn i2c_write(&mut self, address: u8, bytes: &[u8]) -> Result<(), BusError>;
     /// Writes `register` to the device at `address`, then reads `buf.len()`

@@ -16,7 +16,8 @@
 //! the setpoints ramp to the commanded ones), UESMC with the `robust`
 //! preset from the state predicted over the computation delay
 //! (`spherebot_core::predictor`), the actuator inverses
-//! (`spherebot_core::servo_drive`, `motor_drive`); one telemetry frame.
+//! (`spherebot_core::servo_drive`, `motor_drive`); one telemetry frame,
+//! and after a reset and once a second the boot frame ([`identity`]).
 #![cfg_attr(not(test), no_std)]
 #![deny(missing_docs)]
 
@@ -36,7 +37,8 @@ use spherebot_core::predictor::Predictor;
 use spherebot_core::startup::{holding_estimate, Startup};
 use spherebot_core::state_estimate::StateEstimator;
 use spherebot_core::Channel;
-use spherebot_link::{faults, Message, Mode, Telemetry, TELEMETRY_FRAME};
+use spherebot_link::boot::{ResetCause, BOOT_EVERY_PERIODS};
+use spherebot_link::{faults, Message, Mode, Telemetry, BOOT_FRAME, TELEMETRY_FRAME};
 
 /// The controller: UESMC (the `robust` preset, [`robot::CONFIG`]).
 pub type Active = spherebot_core::Uesmc<f32>;
@@ -86,6 +88,8 @@ pub struct App {
     overruns: u16,
     awake_us: u16,
     max_awake_us: u16,
+    /// Why the board last reset (the boot frame's).
+    reset: ResetCause,
     /// The clock at this period's start.
     t0: u32,
     period: u32,
@@ -119,6 +123,11 @@ impl App {
             overruns: 0,
             awake_us: 0,
             max_awake_us: 0,
+            reset: if by_watchdog {
+                ResetCause::Watchdog
+            } else {
+                ResetCause::PowerOn
+            },
             t0: 0,
             period: 0,
         }
@@ -137,7 +146,7 @@ impl App {
     }
 
     /// One control period, from the tick: sensor to PWM, then the telemetry frame.
-    pub fn period(&mut self, board: &mut impl Board) {
+    pub fn period<B: Board>(&mut self, board: &mut B) {
         self.t0 = board.micros();
         let mut seen = if self.overrun { faults::OVERRUN } else { 0 };
 
@@ -258,9 +267,16 @@ impl App {
         r.awake_us = self.awake_us;
         r.max_awake_us = self.max_awake_us;
         r.overruns = self.overruns;
-        let mut frame = [0u8; TELEMETRY_FRAME];
-        if let Ok(n) = r.encode(&mut frame) {
-            // A full buffer drops this frame whole; the PC sees the period gap.
+        // One write: the telemetry frame, and after a reset and once a
+        // second the boot frame behind it (both fit in the period at the
+        // link's rate: spherebot_link::boot).
+        let mut frame = [0u8; TELEMETRY_FRAME + BOOT_FRAME];
+        if let Ok(mut n) = r.encode(&mut frame) {
+            if self.period.is_multiple_of(BOOT_EVERY_PERIODS) {
+                let boot = identity::boot(B::ID, self.reset, self.period);
+                n += boot.encode(&mut frame[n..]).unwrap_or(0);
+            }
+            // A full buffer drops the write whole; the PC sees the period gap.
             let _ = board.write(&frame[..n]);
         }
     }

@@ -4,7 +4,7 @@
 
 use super::*;
 use spherebot_link::board::MPU6050_ADDRESS;
-use spherebot_link::{Command, Decoder, Message};
+use spherebot_link::{Boot, Command, Decoder, Message, Uplink, UPLINK_FRAME_MAX};
 use std::collections::VecDeque;
 use std::vec::Vec;
 
@@ -59,6 +59,8 @@ impl Fake {
 }
 
 impl Board for Fake {
+    const ID: spherebot_link::boot::BoardId = spherebot_link::boot::BoardId::Nano33Ble;
+
     fn i2c_write(&mut self, address: u8, bytes: &[u8]) -> Result<(), BusError> {
         if !self.imu_present || address != MPU6050_ADDRESS {
             return Err(BusError);
@@ -121,9 +123,9 @@ fn libm_cos(x: f32) -> f32 {
 }
 
 /// Runs `n` periods with a heartbeat every `beat` periods (0: none);
-/// returns every telemetry frame sent.
-fn run(app: &mut App, b: &mut Fake, n: usize, beat: usize) -> Vec<Telemetry> {
-    let mut d = Decoder::<Telemetry, TELEMETRY_FRAME>::new();
+/// returns every frame sent.
+fn run_uplink(app: &mut App, b: &mut Fake, n: usize, beat: usize) -> Vec<Uplink> {
+    let mut d = Decoder::<Uplink, UPLINK_FRAME_MAX>::new();
     let mut out = Vec::new();
     for k in 0..n {
         if beat > 0 && k % beat == 0 {
@@ -133,12 +135,62 @@ fn run(app: &mut App, b: &mut Fake, n: usize, beat: usize) -> Vec<Telemetry> {
         app.end_period(b, false);
         for byte in b.tx.drain(..) {
             d.push(byte);
-        }
-        while let Some(t) = d.next_message() {
-            out.push(t);
+            while let Some(m) = d.next_message() {
+                out.push(m);
+            }
         }
     }
+    assert_eq!(d.stats().malformed + d.stats().crc_errors, 0);
     out
+}
+
+/// Runs `n` periods with a heartbeat every `beat` periods (0: none);
+/// returns every telemetry frame sent.
+fn run(app: &mut App, b: &mut Fake, n: usize, beat: usize) -> Vec<Telemetry> {
+    run_uplink(app, b, n, beat)
+        .into_iter()
+        .filter_map(|m| match m {
+            Uplink::Telemetry(t) => Some(t),
+            Uplink::Boot(_) => None,
+        })
+        .collect()
+}
+
+/// The boot frame comes after a reset and once a second, behind that
+/// period's telemetry, and says what the identity line in flash says.
+#[test]
+fn boot_frame_after_reset_and_every_second() {
+    use spherebot_link::boot::ResetCause;
+    for (watchdog, cause) in [(false, ResetCause::PowerOn), (true, ResetCause::Watchdog)] {
+        let mut app = App::new(watchdog);
+        let mut b = Fake::new();
+        let frames = run_uplink(&mut app, &mut b, 250, 10);
+        let boots: Vec<(usize, Boot)> = frames
+            .iter()
+            .enumerate()
+            .filter_map(|(k, m)| match m {
+                Uplink::Boot(boot) => Some((k, *boot)),
+                Uplink::Telemetry(_) => None,
+            })
+            .collect();
+        let periods: Vec<u32> = boots.iter().map(|(_, boot)| boot.period).collect();
+        assert_eq!(periods, [0, 100, 200]);
+        for (k, boot) in &boots {
+            // Right behind the telemetry frame of its own period.
+            match frames[k - 1] {
+                Uplink::Telemetry(t) => assert_eq!(t.period, boot.period),
+                Uplink::Boot(_) => panic!("two boot frames in a row"),
+            }
+            assert_eq!(boot.reset, cause);
+            assert!(boot.compatible().is_ok());
+        }
+        let flash = identity::line(<Fake as Board>::ID);
+        let end = flash.iter().position(|&c| c == 0).unwrap();
+        assert_eq!(
+            format!("{}", boots[0].1),
+            std::str::from_utf8(&flash[..end]).unwrap()
+        );
+    }
 }
 
 fn off(t: &Telemetry) -> bool {

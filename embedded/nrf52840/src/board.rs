@@ -241,6 +241,8 @@ pub fn outputs_off(dma: &mut Dma) {
 }
 
 impl Board for Nano33Ble {
+    const ID: spherebot_link::boot::BoardId = spherebot_link::boot::BoardId::Nano33Ble;
+
     fn i2c_write(&mut self, address: u8, bytes: &[u8]) -> Result<(), BusError> {
         self.twim.write(address, bytes).map_err(|_| BusError)
     }

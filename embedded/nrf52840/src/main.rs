@@ -35,7 +35,7 @@ const PAINT: u8 = 0xA5;
 #[used]
 #[no_mangle]
 pub static SPHEREBOT_IDENTITY: [u8; spherebot_app::identity::LEN] =
-    spherebot_app::identity::line(b"nano33ble");
+    spherebot_app::identity::line(<Nano33Ble as spherebot_app::Board>::ID);
 
 /// The peripherals' EasyDMA buffers (RAM: EasyDMA cannot read flash).
 static mut DMA: Dma = Dma {

@@ -28,7 +28,7 @@
 use crate::elf::Image;
 use crate::nrf::{self, Periph, CLOCK_HZ, UART_BYTE};
 use spherebot_link::{
-    Command, Decoder, Message, Poll, Session, Setpoint, Telemetry, TELEMETRY_FRAME,
+    Boot, Command, Decoder, Message, Poll, Session, Setpoint, Telemetry, Uplink, UPLINK_FRAME_MAX,
 };
 use spherebot_sim::imu::Imu;
 use spherebot_sim::log::Row;
@@ -98,6 +98,9 @@ pub struct Run {
     pub rows: Vec<Row>,
     /// Every telemetry frame.
     pub telemetry: Vec<Received>,
+    /// Every boot frame (after each reset, then once a second), with its
+    /// plant time; each says what the ELF's identity line says (checked).
+    pub boots: Vec<(f64, Boot)>,
     /// Every awake interval after the loop closed.
     pub awake: Vec<Awake>,
     /// Burst start to the next PWM write, cycles, per running period.
@@ -324,9 +327,10 @@ struct Board<'a> {
     session: Session,
     queue: VecDeque<Command>,
     sent_setpoint: Option<[f64; 2]>,
-    decoder: Decoder<Telemetry, TELEMETRY_FRAME>,
+    decoder: Decoder<Uplink, UPLINK_FRAME_MAX>,
     tx_seen: usize,
     telemetry: Vec<Received>,
+    boots: Vec<(f64, Boot)>,
     awake: Vec<Awake>,
     awake_rise: Option<(u64, u64)>,
     read_to_pwm: Vec<u64>,
@@ -435,13 +439,18 @@ impl Board<'_> {
         for i in self.tx_seen..n {
             let (c, b) = self.uc.get_data().p.tx_bytes[i];
             self.decoder.push(b);
-            while let Some(f) = self.decoder.next_message() {
-                self.session.received(&f, c * 1000 / CLOCK_HZ);
-                self.latest = Some(f);
-                self.telemetry.push(Received {
-                    t: self.plant_t(c),
-                    frame: f,
-                });
+            while let Some(m) = self.decoder.next_message() {
+                match m {
+                    Uplink::Telemetry(f) => {
+                        self.session.received(&f, c * 1000 / CLOCK_HZ);
+                        self.latest = Some(f);
+                        self.telemetry.push(Received {
+                            t: self.plant_t(c),
+                            frame: f,
+                        });
+                    }
+                    Uplink::Boot(b) => self.boots.push((self.plant_t(c), b)),
+                }
             }
         }
         self.tx_seen = n;
@@ -625,6 +634,7 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
         decoder: Decoder::new(),
         tx_seen: 0,
         telemetry: Vec::new(),
+        boots: Vec::new(),
         awake: Vec::new(),
         awake_rise: None,
         read_to_pwm: Vec::new(),
@@ -652,12 +662,24 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
         .map_err(|x| format!("{x:?}"))?;
     let untouched = ram.iter().take_while(|&&b| b == PAINT).count() as u64;
     let stack = top - from - untouched;
+    // What the image says it is over the link is what its ELF says.
+    if let Some((_, b)) = board
+        .boots
+        .iter()
+        .find(|(_, b)| b.to_string() != board.image.identity)
+    {
+        return Err(format!(
+            "the image's boot frame says {b:?} ({b}), its ELF's identity says {:?}",
+            board.image.identity
+        ));
+    }
     let cpu = board.uc.get_data();
     Ok(Run {
         identity: board.image.identity.clone(),
         metrics: result.metrics,
         rows: rows.into_rows(),
         telemetry: board.telemetry,
+        boots: board.boots,
         awake: board.awake,
         read_to_pwm: board.read_to_pwm,
         flash: board.image.flash,
@@ -667,7 +689,8 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
         unmodelled: cpu.p.unmodelled.clone(),
         link_errors: u64::from(cpu.p.rx_lost)
             + u64::from(board.decoder.stats().crc_errors)
-            + u64::from(board.decoder.stats().dropped_bytes),
+            + u64::from(board.decoder.stats().dropped_bytes)
+            + u64::from(board.decoder.stats().malformed),
         instructions: cpu.instructions,
         started: board.origin.is_some(),
         safe_changes: board.safe_changes,

@@ -2,6 +2,7 @@
 //! or SPHEREBOT_NRF_ELF): boot, timing, the chain from switch-on against
 //! the host runner, and the failsafes.
 
+use spherebot_link::boot::ResetCause;
 use spherebot_link::{faults, Mode};
 use spherebot_sim::plant_spec::PlantKind;
 use spherebot_sim::runner::run_scenario;
@@ -70,6 +71,16 @@ fn boots_and_keeps_its_100_hz_budget() {
         r.identity
     );
     assert!(r.unmodelled.is_empty(), "unmodelled: {:x?}", r.unmodelled);
+    // The boot frame after power-on and once a second (the bench checked
+    // that each says what the ELF's identity says).
+    let periods: Vec<u32> = r.boots.iter().map(|(_, b)| b.period).collect();
+    let expected: Vec<u32> = (0..periods.len() as u32).map(|k| 100 * k).collect();
+    assert_eq!(periods, expected);
+    assert!(r.boots.len() >= 20, "{} boot frames", r.boots.len());
+    assert!(r
+        .boots
+        .iter()
+        .all(|(_, b)| b.reset == ResetCause::PowerOn && b.compatible().is_ok()));
     for w in r.telemetry.windows(2) {
         assert_eq!(
             w[1].frame.period,
@@ -306,6 +317,16 @@ fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
             "reset {gap} s after the panic"
         );
         assert!(first.frame.faults & faults::WATCHDOG_RESET != 0);
+        // The fresh boot says why it reset.
+        let causes: Vec<ResetCause> = r.boots.iter().map(|(_, b)| b.reset).collect();
+        assert_eq!(causes.first(), Some(&ResetCause::PowerOn));
+        assert!(
+            r.boots
+                .iter()
+                .any(|(t, b)| *t > before.t && b.period == 0 && b.reset == ResetCause::Watchdog),
+            "boot frames: {:?}",
+            r.boots
+        );
         assert_eq!(
             (first.frame.servo_half_us, first.frame.motor_duty),
             (3000, 0)
@@ -371,6 +392,16 @@ fn a_hang_is_reset_by_the_watchdog_and_started_again() {
         first.frame.period
     );
     assert!(first.frame.faults & faults::WATCHDOG_RESET != 0);
+    // The fresh boot says why it reset.
+    let causes: Vec<ResetCause> = r.boots.iter().map(|(_, b)| b.reset).collect();
+    assert_eq!(causes.first(), Some(&ResetCause::PowerOn));
+    assert!(
+        r.boots
+            .iter()
+            .any(|(t, b)| *t > before.t && b.period == 0 && b.reset == ResetCause::Watchdog),
+        "boot frames: {:?}",
+        r.boots
+    );
     for f in &r.telemetry[k..] {
         assert_eq!(
             (f.frame.servo_half_us, f.frame.motor_duty),
