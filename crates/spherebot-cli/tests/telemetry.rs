@@ -6,7 +6,8 @@
 
 use serialport::{SerialPort, TTYPort};
 use spherebot_link::{
-    Command, Decoder, Message, Mode, Setpoint, Telemetry, COMMAND_FRAME_MAX, TELEMETRY_FRAME,
+    Boot, Command, Decoder, Message, Mode, Setpoint, Telemetry, BOOT_FRAME, COMMAND_FRAME_MAX,
+    LINK_VERSION, TELEMETRY_FRAME,
 };
 use spherebot_sim::output::read_trajectory_csv;
 use std::io::{Read, Write};
@@ -82,6 +83,21 @@ fn frame_with(period: u32, mode: Mode, velocity: f32) -> Vec<u8> {
     buf[..n].to_vec()
 }
 
+/// A boot frame as the firmware sends it in period `period` (after a
+/// reset, then every 100 periods): the default image.
+fn boot_frame(period: u32) -> Vec<u8> {
+    boot_frame_of(Boot {
+        period,
+        ..Boot::default()
+    })
+}
+
+fn boot_frame_of(b: Boot) -> Vec<u8> {
+    let mut buf = [0u8; BOOT_FRAME];
+    let n = b.encode(&mut buf).unwrap();
+    buf[..n].to_vec()
+}
+
 /// Reads what the tool sent until it exits; returns its output and the commands.
 fn finish(mut child: Child, master: &mut TTYPort, limit: Duration) -> (Output, Vec<Command>) {
     let mut decoder = Decoder::<Command, COMMAND_FRAME_MAX>::new();
@@ -135,6 +151,9 @@ fn frames_with_noise_and_losses_become_a_run() {
             bytes.extend([0xA5, 0x5A, 0x81, 0x51, 0x00]);
         }
         bytes.extend(f);
+        if p % 100 == 0 {
+            bytes.extend(boot_frame(p));
+        }
     }
     let child = telemetry(&port, &out, &["--duration", "20", "--mcap"]);
     std::thread::sleep(Duration::from_millis(300));
@@ -159,6 +178,13 @@ fn frames_with_noise_and_losses_become_a_run() {
     );
 
     let link = json(out.join("link.json"));
+    assert_eq!(
+        link["identity"],
+        "spherebot-firmware board=nano33ble controller=uesmc preset=robust period_ms=10 features=",
+        "{link}"
+    );
+    assert_eq!(link["reset"], "power-on", "{link}");
+    assert_eq!(link["malformed"], 0, "{link}");
     assert_eq!(link["frames"], 203, "{link}");
     assert_eq!(link["lost"], 2, "{link}");
     assert!(link["crc_errors"].as_u64().unwrap() >= 1, "{link}");
@@ -413,5 +439,50 @@ fn telemetry_exits_1_when_no_valid_frame_was_heard() {
     assert_eq!(output.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("no valid frame heard"), "{stderr}");
     assert!(out.join("link.json").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// An image that speaks another link version ends the session at its boot
+/// frame: one line naming both versions, exit 1, Stop sent, files written;
+/// an image that sends no boot frame is talked to, with one warning.
+#[test]
+fn the_boot_frame_is_checked() {
+    let (mut master, port) = robot();
+    let out = temp_dir("incompatible");
+    let mut bytes = frame(0, Mode::Idle);
+    bytes.extend(boot_frame_of(Boot {
+        link_version: LINK_VERSION + 1,
+        ..Boot::default()
+    }));
+    for p in 1..50 {
+        bytes.extend(frame(p, Mode::Idle));
+    }
+    // The tool first: the pty holds only a few kB unread.
+    let child = telemetry(&port, &out, &["--duration", "10", "--send", "start"]);
+    master.write_all(&bytes).unwrap();
+    let (output, commands) = finish(child, &mut master, Duration::from_secs(20));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    let line = format!(
+        "link version {}, this tool version {LINK_VERSION}",
+        LINK_VERSION + 1
+    );
+    assert!(stderr.contains(&line), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert_eq!(commands.last(), Some(&Command::Stop), "{commands:?}");
+    let link = json(out.join("link.json"));
+    assert_eq!(link["ended_by"], "an incompatible image", "{link}");
+    std::fs::remove_dir_all(&out).unwrap();
+
+    let (mut master, port) = robot();
+    let out = temp_dir("no-boot");
+    let bytes: Vec<u8> = (0..250).flat_map(|p| frame(p, Mode::Idle)).collect();
+    let child = telemetry(&port, &out, &["--duration", "3"]);
+    master.write_all(&bytes).unwrap();
+    let (output, _) = finish(child, &mut master, Duration::from_secs(20));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("sent no boot frame"), "{stderr}");
+    assert!(json(out.join("link.json"))["identity"].is_null());
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -154,6 +154,16 @@ pub enum ResetCause {
     Watchdog = 1,
 }
 
+impl ResetCause {
+    /// Its name: `power-on` or `watchdog`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ResetCause::PowerOn => "power-on",
+            ResetCause::Watchdog => "watchdog",
+        }
+    }
+}
+
 /// What an image is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Boot {

@@ -6,6 +6,13 @@
 //! writes trajectory.csv and metrics.json as `simulate` does (spherebot-sim's
 //! writer and metrics, through `spherebot_sim::telemetry`) plus link.json.
 //! Files are written under a temporary name and renamed when complete.
+//!
+//! The image's boot frame (after a reset, then once a second) is checked:
+//! an image that speaks another link version or runs at another period
+//! ends the session with one line. Without `--port` the one Bluetooth or
+//! USB-serial port is used (`ports`); `--list-ports` lists them.
+
+mod ports;
 
 use crate::common::{report, Failure, Outcome};
 use spherebot_core::gains::{Gain, GAIN_NAMES};
@@ -13,9 +20,9 @@ use spherebot_core::RobotParams;
 use spherebot_link::board::BAUD;
 use spherebot_link::session::START_ATTEMPTS;
 use spherebot_link::{
-    fault_names, setpoint_in_range, Command, Decoder, LinkHealth, Message, Poll, Session, Setpoint,
-    Telemetry, BRINGUP_DUTY_MAX, COMMAND_FRAME_MAX, JOG_HALF_US, MAX_SETPOINT_LEAN,
-    MAX_SETPOINT_VELOCITY, TELEMETRY_FRAME,
+    fault_names, setpoint_in_range, Boot, Command, Decoder, LinkHealth, Message, Poll, Session,
+    Setpoint, Telemetry, Uplink, BRINGUP_DUTY_MAX, COMMAND_FRAME_MAX, JOG_HALF_US,
+    MAX_SETPOINT_LEAN, MAX_SETPOINT_VELOCITY, UPLINK_FRAME_MAX,
 };
 use spherebot_sim::files::{commit_all, stage_json, OutputDir, Staged};
 use spherebot_sim::mcap_log::McapRows;
@@ -34,9 +41,16 @@ use std::time::{Duration, Instant};
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The serial device: the robot's Bluetooth or USB serial port, or the
-    /// SITL's pseudo-terminal (e.g. /dev/rfcomm0, /dev/ttyUSB0, COM5).
+    /// SITL's pseudo-terminal (e.g. /dev/rfcomm0, /dev/ttyUSB0, COM5)
+    /// [default: the only Bluetooth or USB-serial port of this computer;
+    /// --list-ports shows them].
     #[arg(long, value_name = "DEV")]
-    pub port: String,
+    pub port: Option<String>,
+
+    /// List this computer's serial ports (name, kind, what USB says it is)
+    /// and exit.
+    #[arg(long, conflicts_with_all = ["port", "send", "stdin", "duration", "mcap", "out"])]
+    pub list_ports: bool,
 
     /// Serial rate, baud (the firmware's is 115200).
     #[arg(long, value_name = "B", default_value_t = BAUD, value_parser = clap::value_parser!(u32).range(50..=4_000_000))]
@@ -279,16 +293,67 @@ fn status(f: &Telemetry, h: &LinkHealth, rate: f64, elapsed: f64) -> String {
     )
 }
 
+/// Frames heard without a boot frame before `telemetry` warns that the
+/// image's identity is unchecked (2 s: two of its once-a-second boot frames).
+const BOOT_WAIT_FRAMES: u32 = 200;
+
+/// The port given, or the one found.
+fn port_name(args: &Args) -> Result<String, Failure> {
+    if let Some(p) = &args.port {
+        return Ok(p.clone());
+    }
+    let found = ports::available().map_err(Failure::Error)?;
+    let chosen = ports::choose(&found).map_err(Failure::Error)?;
+    report(&format!(
+        "telemetry: no --port given: using {}",
+        ports::mention(chosen)
+    ));
+    Ok(chosen.port_name.clone())
+}
+
+/// `--list-ports`.
+fn list_ports() -> Outcome {
+    let found = ports::available().map_err(Failure::Error)?;
+    let mut out = std::io::stdout().lock();
+    if found.is_empty() {
+        let _ = writeln!(out, "no serial ports");
+    }
+    for p in &found {
+        let _ = writeln!(out, "{}", ports::describe(p));
+    }
+    Ok(())
+}
+
+/// Says what the robot runs when it is first heard (on a terminal: the
+/// identity is in link.json either way), and when it reset.
+fn heard_boot(before: Option<&Boot>, b: &Boot, live: bool) {
+    match before {
+        None if live => report(&format!(
+            "telemetry: robot: {b} (last reset: {})",
+            b.reset.name()
+        )),
+        Some(old) if b.period < old.period => report(&format!(
+            "telemetry: warning: the robot reset ({}): {b}",
+            b.reset.name()
+        )),
+        _ => {}
+    }
+}
+
 /// Runs the command.
 pub fn run(args: &Args) -> Outcome {
+    if args.list_ports {
+        return list_ports();
+    }
+    let port_name = port_name(args)?;
     let dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/telemetry"));
-    let mut port = serialport::new(&args.port, args.baud)
+    let mut port = serialport::new(&port_name, args.baud)
         .timeout(Duration::from_millis(20))
         .open()
-        .map_err(|e| Failure::Error(format!("cannot open serial port {}: {e}", args.port)))?;
+        .map_err(|e| Failure::Error(format!("cannot open serial port {port_name}: {e}")))?;
     let out = OutputDir::lock(&dir, "spherebot telemetry")?;
     let csv_path = out.join("trajectory.csv");
     // Rows stream into the CSV as frames come; the files are put in place
@@ -358,7 +423,10 @@ pub fn run(args: &Args) -> Outcome {
     let live = std::io::stderr().is_terminal();
     let begin = Instant::now();
     let end = args.duration.map(|s| begin + Duration::from_secs_f64(s));
-    let mut decoder = Decoder::<Telemetry, TELEMETRY_FRAME>::new();
+    let mut decoder = Decoder::<Uplink, UPLINK_FRAME_MAX>::new();
+    let mut boot: Option<Boot> = None;
+    let mut incompatible: Option<String> = None;
+    let mut warned_no_boot = false;
     let mut health = LinkHealth::default();
     let mut recording = Recording::new();
     let mut latest: Option<Telemetry> = None;
@@ -373,7 +441,7 @@ pub fn run(args: &Args) -> Outcome {
     };
     let mut next_refresh = begin;
     let mut buf = [0u8; 512];
-    let ended_by = loop {
+    let ended_by = 'session: loop {
         if STOP.load(Ordering::SeqCst) {
             break "Ctrl-C";
         }
@@ -386,7 +454,19 @@ pub fn run(args: &Args) -> Outcome {
             Ok(n) => {
                 for &b in &buf[..n] {
                     decoder.push(b);
-                    while let Some(frame) = decoder.next_message() {
+                    while let Some(message) = decoder.next_message() {
+                        let frame = match message {
+                            Uplink::Telemetry(frame) => frame,
+                            Uplink::Boot(b) => {
+                                if let Err(e) = b.compatible() {
+                                    incompatible = Some(format!("telemetry: {e} ({b})"));
+                                    break 'session "an incompatible image";
+                                }
+                                heard_boot(boot.as_ref(), &b, live);
+                                boot = Some(b);
+                                continue;
+                            }
+                        };
                         health.record(&frame, decoder.stats());
                         if let Some((index, row)) = recording.push(&frame) {
                             writer.push(index, &row).map_err(run_fail)?;
@@ -400,6 +480,10 @@ pub fn run(args: &Args) -> Outcome {
                     }
                 }
                 health.update(decoder.stats());
+                if boot.is_none() && !warned_no_boot && health.frames >= BOOT_WAIT_FRAMES {
+                    warned_no_boot = true;
+                    report("telemetry: warning: the robot sent no boot frame: its image's identity is unchecked (an AVR image, or one built before the boot frame)");
+                }
             }
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
@@ -418,7 +502,7 @@ pub fn run(args: &Args) -> Outcome {
             } else {
                 eprint!(
                     "\rwaiting for telemetry on {} ({} bytes of noise)\x1b[K",
-                    args.port, health.dropped_bytes
+                    port_name, health.dropped_bytes
                 );
             }
         }
@@ -427,7 +511,7 @@ pub fn run(args: &Args) -> Outcome {
         eprintln!();
     }
     let mut sent = sender.session.sent();
-    if sender.session.started() && ended_by != PORT_CLOSED {
+    if (sender.session.started() || incompatible.is_some()) && ended_by != PORT_CLOSED {
         // Leave the robot idle rather than to its link timeout.
         match write_command(&mut port, &Command::Stop) {
             Ok(()) => sent += 1,
@@ -447,7 +531,7 @@ pub fn run(args: &Args) -> Outcome {
             let provenance = Provenance {
                 spherebot: env!("CARGO_PKG_VERSION").to_string(),
                 scenario: Source {
-                    name: format!("telemetry from {}", args.port),
+                    name: format!("telemetry from {port_name}"),
                     sha256: None,
                 },
                 controller: "firmware".to_string(),
@@ -466,7 +550,7 @@ pub fn run(args: &Args) -> Outcome {
         }
     }
     let link = serde_json::json!({
-        "port": args.port,
+        "port": port_name,
         "baud": args.baud,
         "seconds": elapsed,
         "ended_by": ended_by,
@@ -483,6 +567,8 @@ pub fn run(args: &Args) -> Outcome {
         "faults_seen": fault_names(health.faults_seen).collect::<Vec<_>>(),
         "commands_sent": sent,
         "rows": recording.rows(),
+        "identity": boot.map(|b| b.to_string()),
+        "reset": boot.map(|b| b.reset.name()),
     });
     staged.push(stage_json(&link, &out.join("link.json"))?);
     commit_all(staged)?;
@@ -490,7 +576,7 @@ pub fn run(args: &Args) -> Outcome {
     let _ = writeln!(
         std::io::stdout(),
         "telemetry on {} ended by {ended_by} after {elapsed:.1} s: {} frames ({:.1}/s), lost {}, CRC errors {}, resyncs {}, restarts {}; {} rows written to {}",
-        args.port,
+        port_name,
         health.frames,
         if elapsed > 0.0 { f64::from(health.frames) / elapsed } else { 0.0 },
         health.lost,
@@ -500,11 +586,14 @@ pub fn run(args: &Args) -> Outcome {
         recording.rows(),
         csv_path.display()
     );
+    if let Some(e) = incompatible {
+        return Err(Failure::Error(e));
+    }
     // Whatever was sent, a session that never heard the robot failed.
     if health.frames == 0 {
         return Err(Failure::Error(format!(
             "telemetry: no valid frame heard on {} in {elapsed:.1} s (link.json has the link's counters)",
-            args.port
+            port_name
         )));
     }
     if metrics.is_none() {
