@@ -29,7 +29,7 @@ fn open_loop_with_duration(duration: f64) -> String {
 
 #[test]
 fn a_short_open_loop_run_writes_the_trajectory() {
-    let scenario = unique_temp("open-loop").with_extension("toml");
+    let scenario = unique_temp("open-loop.toml");
     std::fs::write(&scenario, open_loop_with_duration(0.5)).unwrap();
     let out_dir = unique_temp("out");
     let out = spherebot(&[
@@ -68,7 +68,7 @@ fn a_short_open_loop_run_writes_the_trajectory() {
 
 #[test]
 fn a_bad_file_is_one_error_line_naming_the_key() {
-    let scenario = unique_temp("bad").with_extension("toml");
+    let scenario = unique_temp("bad.toml");
     std::fs::write(&scenario, "name = \"bad\"\n[robot]\nshell_mass = -3.0\n").unwrap();
     let out_dir = unique_temp("bad-out");
     let out = spherebot(&[
@@ -94,7 +94,7 @@ fn a_bad_file_is_one_error_line_naming_the_key() {
 
 #[test]
 fn a_missing_file_and_bad_options_are_one_error_line() {
-    let missing = unique_temp("missing").with_extension("toml");
+    let missing = unique_temp("missing.toml");
     let open_loop = repo_file("scenarios/open-loop.toml");
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
@@ -145,7 +145,7 @@ fn a_missing_file_and_bad_options_are_one_error_line() {
 fn a_diverged_run_still_writes_its_csv_and_exits_with_2() {
     // Thrown hard enough, the free pendulum passes ζ = π/2, where the model ends.
     let text = open_loop_with_duration(2.0).replace("x3 = 0.3", "x3 = 0.3\nx4 = 40.0");
-    let scenario = unique_temp("thrown").with_extension("toml");
+    let scenario = unique_temp("thrown.toml");
     std::fs::write(&scenario, text).unwrap();
     let out_dir = unique_temp("thrown-out");
     let out = spherebot(&[
@@ -177,7 +177,7 @@ fn the_controller_and_gains_options_override_the_file() {
         .replace("gains = \"paper\"", "gains = \"corrected\"");
     assert_ne!(edited, text);
     let run = |contents: &str, options: &[&str]| {
-        let scenario = unique_temp("override").with_extension("toml");
+        let scenario = unique_temp("override.toml");
         std::fs::write(&scenario, contents).unwrap();
         let out_dir = unique_temp("override-out");
         let mut args = vec![
@@ -245,7 +245,7 @@ fn help_explains_every_option() {
 #[cfg(unix)]
 #[test]
 fn a_failed_write_leaves_the_previous_complete_files() {
-    let scenario = unique_temp("full-disk").with_extension("toml");
+    let scenario = unique_temp("full-disk.toml");
     let out_dir = unique_temp("full-disk-out");
     let simulate = |duration: f64, limit_blocks: Option<u32>| {
         std::fs::write(&scenario, open_loop_with_duration(duration)).unwrap();
@@ -312,7 +312,7 @@ fn check_prints_a_scenario_that_simulates_the_same_run() {
         text.contains("[robot]") && text.contains("[sensor]"),
         "{text}"
     );
-    let resolved = unique_temp("resolved").with_extension("toml");
+    let resolved = unique_temp("resolved.toml");
     std::fs::write(&resolved, &text).unwrap();
     let run = |scenario: &Path, out: &Path| {
         let o = spherebot(&[

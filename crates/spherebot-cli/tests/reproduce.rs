@@ -207,7 +207,7 @@ fn reproduce_on_the_3d_plant_writes_the_path_figures() {
         .filter(|m| m.guided)
         .map(|m| m.name)
         .collect();
-    for dir in [out.clone(), out.join("section-5")] {
+    for dir in [out.to_path_buf(), out.join("section-5")] {
         for preset in ["paper", "corrected", "robust"] {
             for stem in spherebot_plot::PATH_STEMS {
                 assert_png_not_blank(&dir.join("figures").join(preset).join(format!("{stem}.png")));

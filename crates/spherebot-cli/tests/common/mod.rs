@@ -4,7 +4,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A path in the repository.
 pub fn repo_file(path: &str) -> PathBuf {
@@ -13,28 +12,57 @@ pub fn repo_file(path: &str) -> PathBuf {
         .join(path)
 }
 
-/// A fresh path in the temp directory, unique per process and call (not created).
-pub fn unique_temp(stem: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos());
-    std::env::temp_dir().join(format!(
-        "spherebot-cli-{stem}-{}-{nanos}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ))
+/// A folder in the temp directory that is removed, with what the test
+/// wrote into it, when this value is dropped (at the end of the test, or
+/// as its panic unwinds). Derefs to the path of what was asked for.
+pub struct Scratch {
+    _dir: tempfile::TempDir,
+    path: PathBuf,
 }
 
-/// A fresh, created directory in the temp directory.
-pub fn temp_dir(stem: &str) -> PathBuf {
-    let dir = unique_temp(stem);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
 }
 
-/// A fresh, created directory holding one file `name` with `text`.
-pub fn dir_with(stem: &str, name: &str, text: &str) -> PathBuf {
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.path.as_os_str()
+    }
+}
+
+fn scratch_folder(stem: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("spherebot-cli-{stem}-"))
+        .tempdir()
+        .expect("a temporary folder")
+}
+
+/// A fresh path `name` (not created) in a fresh temporary folder, both
+/// removed when the value is dropped.
+pub fn unique_temp(name: &str) -> Scratch {
+    let dir = scratch_folder(name.split('.').next().unwrap_or(name));
+    let path = dir.path().join(name);
+    Scratch { _dir: dir, path }
+}
+
+/// A fresh, created temporary folder, removed when the value is dropped.
+pub fn temp_dir(stem: &str) -> Scratch {
+    let dir = scratch_folder(stem);
+    let path = dir.path().to_path_buf();
+    Scratch { _dir: dir, path }
+}
+
+/// A fresh, created temporary folder holding one file `name` with `text`.
+pub fn dir_with(stem: &str, name: &str, text: &str) -> Scratch {
     let dir = temp_dir(stem);
     std::fs::write(dir.join(name), text).unwrap();
     dir
