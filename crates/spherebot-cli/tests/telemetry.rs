@@ -6,8 +6,8 @@
 
 use serialport::{SerialPort, TTYPort};
 use spherebot_link::{
-    Boot, Command, Decoder, Message, Mode, Setpoint, Telemetry, BOOT_FRAME, COMMAND_FRAME_MAX,
-    LINK_VERSION, TELEMETRY_FRAME,
+    Boot, Calibration, Command, Decoder, Message, Mode, Setpoint, Telemetry, BOOT_FRAME,
+    CALIBRATION_FRAME, COMMAND_FRAME_MAX, LINK_VERSION, TELEMETRY_FRAME,
 };
 use spherebot_sim::output::read_trajectory_csv;
 use std::io::{Read, Write};
@@ -154,6 +154,17 @@ fn frames_with_noise_and_losses_become_a_run() {
         if p % 100 == 0 {
             bytes.extend(boot_frame(p));
         }
+        if p == 101 {
+            let c = Calibration {
+                gyro_bias: [0.02, -0.015, 0.01],
+                lean: -0.4321,
+                pitch: 0.0,
+                restarts: 1,
+            };
+            let mut buf = [0u8; CALIBRATION_FRAME];
+            let n = c.encode(&mut buf).unwrap();
+            bytes.extend(&buf[..n]);
+        }
     }
     let child = telemetry(&port, &out, &["--duration", "20", "--mcap"]);
     std::thread::sleep(Duration::from_millis(300));
@@ -184,6 +195,16 @@ fn frames_with_noise_and_losses_become_a_run() {
         "{link}"
     );
     assert_eq!(link["reset"], "power-on", "{link}");
+    let c = &link["calibration"];
+    assert_eq!(c["restarts"], 1, "{link}");
+    assert!(
+        (c["lean_rad"].as_f64().unwrap() + 0.4321).abs() < 1e-6,
+        "{link}"
+    );
+    assert!(
+        (c["gyro_bias_rad_s"][1].as_f64().unwrap() + 0.015).abs() < 1e-6,
+        "{link}"
+    );
     assert_eq!(link["malformed"], 0, "{link}");
     assert_eq!(link["frames"], 203, "{link}");
     assert_eq!(link["lost"], 2, "{link}");

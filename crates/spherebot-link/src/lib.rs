@@ -1,8 +1,8 @@
 //! # spherebot-link
 //!
 //! The serial link between a spherebot robot's firmware and a PC: commands
-//! (PC → robot) and, robot → PC, telemetry and the boot frame (what the
-//! image is: [`boot`]), each a frame
+//! (PC → robot) and, robot → PC, telemetry, the boot frame (what the
+//! image is: [`boot`]) and the calibration report ([`calibration`]), each a frame
 //!
 //! ```text
 //! 0xA5 0x5A | kind u8 | len u8 | payload (len bytes) | CRC-16 (LE)
@@ -36,6 +36,7 @@
 
 pub mod board;
 pub mod boot;
+pub mod calibration;
 pub mod command;
 pub mod decoder;
 pub mod frame;
@@ -45,6 +46,7 @@ pub mod telemetry;
 pub mod uplink;
 
 pub use boot::{Boot, Incompatible, BOOT_FRAME, LINK_VERSION};
+pub use calibration::{Calibration, CALIBRATION_FRAME};
 pub use command::{
     setpoint_in_range, Command, BRINGUP_DUTY_MAX, COMMAND_FRAME_MAX, JOG_HALF_US,
     MAX_SETPOINT_LEAN, MAX_SETPOINT_VELOCITY,

@@ -1,6 +1,7 @@
 //! Everything the robot sends the PC, for a decoder that hears it all.
 
 use crate::boot::{Boot, KIND_BOOT};
+use crate::calibration::{Calibration, KIND_CALIBRATION};
 use crate::frame::{FrameError, Message, MAX_PAYLOAD};
 use crate::telemetry::{Telemetry, KIND_TELEMETRY, TELEMETRY_FRAME};
 
@@ -14,6 +15,8 @@ pub enum Uplink {
     Telemetry(Telemetry),
     /// What the image is (after a reset, then once a second).
     Boot(Boot),
+    /// What the calibration measured (once, when it completes).
+    Calibration(Calibration),
 }
 
 impl Message for Uplink {
@@ -21,6 +24,7 @@ impl Message for Uplink {
         match self {
             Uplink::Telemetry(t) => t.write_payload(out),
             Uplink::Boot(b) => b.write_payload(out),
+            Uplink::Calibration(c) => c.write_payload(out),
         }
     }
 
@@ -28,6 +32,7 @@ impl Message for Uplink {
         match kind {
             KIND_TELEMETRY => Telemetry::read_payload(kind, payload).map(Uplink::Telemetry),
             KIND_BOOT => Boot::read_payload(kind, payload).map(Uplink::Boot),
+            KIND_CALIBRATION => Calibration::read_payload(kind, payload).map(Uplink::Calibration),
             _ => Err(FrameError::UnknownKind(kind)),
         }
     }

@@ -17,7 +17,8 @@
 //! preset from the state predicted over the computation delay
 //! (`spherebot_core::predictor`), the actuator inverses
 //! (`spherebot_core::servo_drive`, `motor_drive`); one telemetry frame,
-//! and after a reset and once a second the boot frame ([`identity`]).
+//! and after a reset and once a second the boot frame ([`identity`]), once
+//! the calibration report.
 #![cfg_attr(not(test), no_std)]
 #![deny(missing_docs)]
 
@@ -38,7 +39,9 @@ use spherebot_core::startup::{holding_estimate, Startup};
 use spherebot_core::state_estimate::StateEstimator;
 use spherebot_core::Channel;
 use spherebot_link::boot::{ResetCause, BOOT_EVERY_PERIODS};
-use spherebot_link::{faults, Message, Mode, Telemetry, BOOT_FRAME, TELEMETRY_FRAME};
+use spherebot_link::{
+    faults, Calibration, Message, Mode, Telemetry, BOOT_FRAME, CALIBRATION_FRAME, TELEMETRY_FRAME,
+};
 
 /// The controller: UESMC (the `robust` preset, [`robot::CONFIG`]).
 pub type Active = spherebot_core::Uesmc<f32>;
@@ -90,6 +93,8 @@ pub struct App {
     max_awake_us: u16,
     /// Why the board last reset (the boot frame's).
     reset: ResetCause,
+    /// The calibration report is owed (the estimate became ready) or sent.
+    calibration: CalibrationReport,
     /// The clock at this period's start.
     t0: u32,
     period: u32,
@@ -128,6 +133,7 @@ impl App {
             } else {
                 ResetCause::PowerOn
             },
+            calibration: CalibrationReport::Pending,
             t0: 0,
             period: 0,
         }
@@ -270,11 +276,25 @@ impl App {
         // One write: the telemetry frame, and after a reset and once a
         // second the boot frame behind it (both fit in the period at the
         // link's rate: spherebot_link::boot).
-        let mut frame = [0u8; TELEMETRY_FRAME + BOOT_FRAME];
+        if ready && self.calibration == CalibrationReport::Pending {
+            self.calibration = CalibrationReport::Owed;
+        }
+        let mut frame = [0u8; TELEMETRY_FRAME + max(BOOT_FRAME, CALIBRATION_FRAME)];
         if let Ok(mut n) = r.encode(&mut frame) {
             if self.period.is_multiple_of(BOOT_EVERY_PERIODS) {
                 let boot = identity::boot(B::ID, self.reset, self.period);
                 n += boot.encode(&mut frame[n..]).unwrap_or(0);
+            } else if self.calibration == CalibrationReport::Owed {
+                let f = self.estimator.attitude_filter();
+                let pose = f.attitude();
+                let report = Calibration {
+                    gyro_bias: f.bias(),
+                    lean: pose.lean,
+                    pitch: pose.pitch,
+                    restarts: f.restarts(),
+                };
+                n += report.encode(&mut frame[n..]).unwrap_or(0);
+                self.calibration = CalibrationReport::Sent;
             }
             // A full buffer drops the write whole; the PC sees the period gap.
             let _ = board.write(&frame[..n]);
@@ -347,6 +367,26 @@ impl App {
         let held = d.faults.held();
         r.torque = if held { [0.0; 2] } else { out.torque };
         (held, d.faults.asin_clamp[0] || d.faults.asin_clamp[1])
+    }
+}
+
+/// Where the calibration report stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CalibrationReport {
+    /// The calibration is not complete.
+    Pending,
+    /// Complete: the report goes in the next period without a boot frame.
+    Owed,
+    /// Sent (once per reset).
+    Sent,
+}
+
+/// The larger of two sizes (for a buffer's length).
+const fn max(a: usize, b: usize) -> usize {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 

@@ -151,9 +151,44 @@ fn run(app: &mut App, b: &mut Fake, n: usize, beat: usize) -> Vec<Telemetry> {
         .into_iter()
         .filter_map(|m| match m {
             Uplink::Telemetry(t) => Some(t),
-            Uplink::Boot(_) => None,
+            Uplink::Boot(_) | Uplink::Calibration(_) => None,
         })
         .collect()
+}
+
+/// The calibration report comes once, behind the telemetry of the period
+/// whose estimate became ready (not a boot frame's period), with the box's
+/// tilt at rest and the gyro's bias (the fake's noise is zero-mean).
+#[test]
+fn calibration_report_once_when_ready() {
+    let mut app = App::new(false);
+    let mut b = Fake::new();
+    b.tilt = 0.2;
+    let frames = run_uplink(&mut app, &mut b, 400, 10);
+    let mut reports = Vec::new();
+    for (k, m) in frames.iter().enumerate() {
+        if let Uplink::Calibration(c) = m {
+            let Uplink::Telemetry(t) = frames[k - 1] else {
+                panic!("a calibration report not behind a telemetry frame");
+            };
+            reports.push((t, *c));
+        }
+    }
+    assert_eq!(reports.len(), 1, "{reports:?}");
+    let (t, c) = reports[0];
+    assert_eq!(t.faults & faults::ESTIMATE_NOT_READY, 0, "{t:?}");
+    // 100 samples (1 s at 100 Hz): periods 0..=99.
+    assert!(t.period >= 99 && t.period < 110, "period {}", t.period);
+    assert_ne!(t.period % 100, 0);
+    // The fake tilts the box about the sensor's x: a lean (x1, λ) of 0.2 rad.
+    assert!((c.lean.abs() - 0.2).abs() < 2e-3, "{c:?}");
+    assert!(c.pitch.abs() < 2e-3, "{c:?}");
+    // ±4 LSB uniform noise averaged over 100 samples: a mean within
+    // 4·GYRO_PER_LSB/√100·3 of zero (and the wire's 1e-4 rad/s).
+    for v in c.gyro_bias {
+        assert!(v.abs() <= 3.0 * 4.0 * GYRO_PER_LSB / 10.0 + 1e-4, "{c:?}");
+    }
+    assert_eq!(c.restarts, 0);
 }
 
 /// The boot frame comes after a reset and once a second, behind that
@@ -170,7 +205,7 @@ fn boot_frame_after_reset_and_every_second() {
             .enumerate()
             .filter_map(|(k, m)| match m {
                 Uplink::Boot(boot) => Some((k, *boot)),
-                Uplink::Telemetry(_) => None,
+                Uplink::Telemetry(_) | Uplink::Calibration(_) => None,
             })
             .collect();
         let periods: Vec<u32> = boots.iter().map(|(_, boot)| boot.period).collect();
@@ -179,7 +214,7 @@ fn boot_frame_after_reset_and_every_second() {
             // Right behind the telemetry frame of its own period.
             match frames[k - 1] {
                 Uplink::Telemetry(t) => assert_eq!(t.period, boot.period),
-                Uplink::Boot(_) => panic!("two boot frames in a row"),
+                _ => panic!("a boot frame not behind a telemetry frame"),
             }
             assert_eq!(boot.reset, cause);
             assert!(boot.compatible().is_ok());

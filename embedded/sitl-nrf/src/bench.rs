@@ -28,7 +28,8 @@
 use crate::elf::Image;
 use crate::nrf::{self, Periph, CLOCK_HZ, UART_BYTE};
 use spherebot_link::{
-    Boot, Command, Decoder, Message, Poll, Session, Setpoint, Telemetry, Uplink, UPLINK_FRAME_MAX,
+    Boot, Calibration, Command, Decoder, Message, Poll, Session, Setpoint, Telemetry, Uplink,
+    UPLINK_FRAME_MAX,
 };
 use spherebot_sim::imu::Imu;
 use spherebot_sim::log::Row;
@@ -101,6 +102,8 @@ pub struct Run {
     /// Every boot frame (after each reset, then once a second), with its
     /// plant time; each says what the ELF's identity line says (checked).
     pub boots: Vec<(f64, Boot)>,
+    /// Every calibration report (once after each reset), with its plant time.
+    pub calibrations: Vec<(f64, Calibration)>,
     /// Every awake interval after the loop closed.
     pub awake: Vec<Awake>,
     /// Burst start to the next PWM write, cycles, per running period.
@@ -331,6 +334,7 @@ struct Board<'a> {
     tx_seen: usize,
     telemetry: Vec<Received>,
     boots: Vec<(f64, Boot)>,
+    calibrations: Vec<(f64, Calibration)>,
     awake: Vec<Awake>,
     awake_rise: Option<(u64, u64)>,
     read_to_pwm: Vec<u64>,
@@ -450,6 +454,7 @@ impl Board<'_> {
                         });
                     }
                     Uplink::Boot(b) => self.boots.push((self.plant_t(c), b)),
+                    Uplink::Calibration(k) => self.calibrations.push((self.plant_t(c), k)),
                 }
             }
         }
@@ -635,6 +640,7 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
         tx_seen: 0,
         telemetry: Vec::new(),
         boots: Vec::new(),
+        calibrations: Vec::new(),
         awake: Vec::new(),
         awake_rise: None,
         read_to_pwm: Vec::new(),
@@ -680,6 +686,7 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
         rows: rows.into_rows(),
         telemetry: board.telemetry,
         boots: board.boots,
+        calibrations: board.calibrations,
         awake: board.awake,
         read_to_pwm: board.read_to_pwm,
         flash: board.image.flash,

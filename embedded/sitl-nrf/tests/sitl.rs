@@ -114,6 +114,38 @@ fn boots_and_keeps_its_100_hz_budget() {
     );
 }
 
+/// The calibration report, once after power-on, says what the plant and
+/// the IMU model were: the gyro's bias (the model's, within four standard
+/// deviations of a 100-sample mean of its noise and the wire's 1e-4 rad/s)
+/// and the lean the robot was switched on in (the true x1 at rest, within
+/// the accelerometer's 2 mg bias, 2e-3 rad, and its noise).
+#[test]
+fn reports_its_calibration() {
+    let r = full();
+    assert_eq!(r.calibrations.len(), 1, "{:?}", r.calibrations);
+    let (t, c) = r.calibrations[0];
+    // Sent in the period the estimate became ready, which is the one the
+    // loop closes in (Start was waiting for it): on the wire by its end.
+    assert!(t < 0.02, "reported late: t = {t}");
+    let imu = spherebot_sim::imu::ImuModel::default();
+    let bound = 4.0 * imu.gyro_noise / 10.0 + 1e-4;
+    for (got, bias) in c.gyro_bias.iter().zip(imu.gyro_bias) {
+        assert!(
+            (f64::from(*got) - bias).abs() <= bound,
+            "{c:?} vs {:?}",
+            imu.gyro_bias
+        );
+    }
+    let x1 = r.rows[0].x[0];
+    assert!(x1.abs() > 0.4, "switched on leaning: x1 = {x1}");
+    assert!(
+        (f64::from(c.lean) - x1).abs() <= 4e-3,
+        "lean {} vs x1 {x1}",
+        c.lean
+    );
+    assert_eq!(c.restarts, 0);
+}
+
 /// From switch-on the loop closes and stays running (no fault) with the
 /// speed within section 4's bound after 6 s (max |e6| ≤ 0.5 rad/s); the
 /// lean's bound (|x1(20)| ≤ 5e-3) is not met, by the host's chain either

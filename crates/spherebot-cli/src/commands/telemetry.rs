@@ -20,8 +20,8 @@ use spherebot_core::RobotParams;
 use spherebot_link::board::BAUD;
 use spherebot_link::session::START_ATTEMPTS;
 use spherebot_link::{
-    fault_names, setpoint_in_range, Boot, Command, Decoder, LinkHealth, Message, Poll, Session,
-    Setpoint, Telemetry, Uplink, BRINGUP_DUTY_MAX, COMMAND_FRAME_MAX, JOG_HALF_US,
+    fault_names, setpoint_in_range, Boot, Calibration, Command, Decoder, LinkHealth, Message, Poll,
+    Session, Setpoint, Telemetry, Uplink, BRINGUP_DUTY_MAX, COMMAND_FRAME_MAX, JOG_HALF_US,
     MAX_SETPOINT_LEAN, MAX_SETPOINT_VELOCITY, UPLINK_FRAME_MAX,
 };
 use spherebot_sim::files::{commit_all, stage_json, OutputDir, Staged};
@@ -324,6 +324,18 @@ fn list_ports() -> Outcome {
     Ok(())
 }
 
+/// The calibration report for a builder: the gyro's bias and the pose the
+/// robot was switched on in, in degrees.
+fn calibration_line(c: &Calibration) -> String {
+    let [x, y, z] = c.gyro_bias.map(|v| v.to_degrees());
+    format!(
+        "telemetry: calibration: gyro bias {x:+.3} {y:+.3} {z:+.3} °/s, box lean {:+.2}°, pitch {:+.2}° at rest, {} restart(s) (the robot moved)",
+        c.lean.to_degrees(),
+        c.pitch.to_degrees(),
+        c.restarts
+    )
+}
+
 /// Says what the robot runs when it is first heard (on a terminal: the
 /// identity is in link.json either way), and when it reset.
 fn heard_boot(before: Option<&Boot>, b: &Boot, live: bool) {
@@ -425,6 +437,7 @@ pub fn run(args: &Args) -> Outcome {
     let end = args.duration.map(|s| begin + Duration::from_secs_f64(s));
     let mut decoder = Decoder::<Uplink, UPLINK_FRAME_MAX>::new();
     let mut boot: Option<Boot> = None;
+    let mut calibration: Option<Calibration> = None;
     let mut incompatible: Option<String> = None;
     let mut warned_no_boot = false;
     let mut health = LinkHealth::default();
@@ -464,6 +477,13 @@ pub fn run(args: &Args) -> Outcome {
                                 }
                                 heard_boot(boot.as_ref(), &b, live);
                                 boot = Some(b);
+                                continue;
+                            }
+                            Uplink::Calibration(c) => {
+                                if live {
+                                    report(&calibration_line(&c));
+                                }
+                                calibration = Some(c);
                                 continue;
                             }
                         };
@@ -569,6 +589,12 @@ pub fn run(args: &Args) -> Outcome {
         "rows": recording.rows(),
         "identity": boot.map(|b| b.to_string()),
         "reset": boot.map(|b| b.reset.name()),
+        "calibration": calibration.map(|c| serde_json::json!({
+            "gyro_bias_rad_s": c.gyro_bias,
+            "lean_rad": c.lean,
+            "pitch_rad": c.pitch,
+            "restarts": c.restarts,
+        })),
     });
     staged.push(stage_json(&link, &out.join("link.json"))?);
     commit_all(staged)?;
