@@ -66,7 +66,7 @@ pub fn restart(ctrl: &mut Active) {
 
 /// The origin of the x5 measurement moved by `delta` rad
 /// (`Guarded::shift_position_origin`), in a frame of its own.
-#[cfg_attr(feature = "estimation", allow(dead_code))]
+#[cfg_attr(not(feature = "test-stand-in"), allow(dead_code))]
 #[inline(never)]
 pub fn shift_origin(ctrl: &mut Active, delta: f32) {
     ctrl.shift_position_origin(delta);

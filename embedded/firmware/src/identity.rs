@@ -3,10 +3,11 @@
 //! the image as what it is (docs/FIRMWARE.md):
 //!
 //! ```text
-//! spherebot-firmware controller=uesmc preset=corrected period_ms=10 features=uesmc
+//! spherebot-firmware board=nano controller=uesmc preset=corrected period_ms=10 features=uesmc,estimation
 //! ```
 //!
-//! `controller` is the scenario's `[controller] kind` name, `preset` its
+//! `board` is the image's name in `embedded/target/firmware-<board>.elf`,
+//! `controller` the scenario's `[controller] kind` name, `preset` its
 //! `gains`, `period_ms` the loop's period, `features` the image's cargo
 //! features.
 
@@ -20,11 +21,13 @@ const CONTROLLER: &str = if cfg!(feature = "nnsmc") {
 } else {
     "uesmc"
 };
-/// The feature list beyond the controller's.
-const ESTIMATION: &str = if cfg!(feature = "estimation") {
-    ",estimation"
+/// The feature list beyond the controller's: `estimation` for the chain
+/// (spherebot-core's estimator and inverses), `test-stand-in` for the
+/// test image's stand-ins.
+const ESTIMATION: &str = if cfg!(feature = "test-stand-in") {
+    ",test-stand-in"
 } else {
-    ""
+    ",estimation"
 };
 const TEST_HANG: &str = if cfg!(feature = "test-hang") {
     ",test-hang"
@@ -33,7 +36,7 @@ const TEST_HANG: &str = if cfg!(feature = "test-hang") {
 };
 
 /// The length of the identity, bytes (zero-padded).
-const LEN: usize = 112;
+const LEN: usize = 160;
 
 /// `PERIOD_MS` in decimal (two digits: 10..99 ms).
 const PERIOD: [u8; 2] = [b'0' + (PERIOD_MS / 10) as u8, b'0' + (PERIOD_MS % 10) as u8];
@@ -59,7 +62,7 @@ const fn join(parts: &[&[u8]]) -> [u8; LEN] {
 #[no_mangle]
 #[link_section = ".progmem.data"]
 pub static SPHEREBOT_IDENTITY: [u8; LEN] = join(&[
-    b"spherebot-firmware controller=",
+    b"spherebot-firmware board=nano controller=",
     CONTROLLER.as_bytes(),
     b" preset=corrected period_ms=",
     &PERIOD,

@@ -10,23 +10,23 @@
 #![no_main]
 #![feature(abi_avr_interrupt, asm_experimental_arch)]
 
-#[cfg(feature = "estimation")]
+#[cfg(not(feature = "test-stand-in"))]
 mod actuation;
 mod control;
 mod encoder;
-#[cfg(feature = "estimation")]
+#[cfg(not(feature = "test-stand-in"))]
 mod estimate;
 mod identity;
 mod inbox;
 mod motor;
 mod mpu6050;
 mod pins;
-// The parts and estimator constants are the estimation image's; the
-// stand-in image uses only the period.
-#[cfg_attr(not(feature = "estimation"), allow(dead_code))]
+// The parts and estimator constants are the chain's; the test image's
+// stand-ins use only the period.
+#[cfg_attr(feature = "test-stand-in", allow(dead_code))]
 mod robot;
 mod servo;
-#[cfg(not(feature = "estimation"))]
+#[cfg(feature = "test-stand-in")]
 mod stand_in;
 // The supervisor is the board-independent application's (embedded/app),
 // one file for both boards.
@@ -165,15 +165,15 @@ fn send_report(dp: &Peripherals, report: &Telemetry) {
 fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) -> ! {
     let mut supervisor = supervisor::Supervisor::new(by_watchdog);
     let mut inbox = inbox::Inbox::new();
-    #[cfg(feature = "estimation")]
+    #[cfg(not(feature = "test-stand-in"))]
     let (mut estimator, drives) = (estimate::build(), actuation::Drives::build());
-    #[cfg(not(feature = "estimation"))]
+    #[cfg(feature = "test-stand-in")]
     let mut estimator = stand_in::Estimator::new(encoder::count());
     // Whole encoder turns moved out of the count (see below).
-    #[cfg(not(feature = "estimation"))]
+    #[cfg(feature = "test-stand-in")]
     let mut turns = 0i16;
     // β* told to the servo last period (the estimator's servo model input).
-    #[cfg(feature = "estimation")]
+    #[cfg(not(feature = "test-stand-in"))]
     let mut servo_angle = 0.0f32;
     // (θ̇d, x1d) until the PC sends its own: section 4's 0.5 rad/s, upright.
     let mut setpoint = Setpoint {
@@ -228,7 +228,7 @@ fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) ->
         // stays within one turn, where f32 resolves it finely (2⁻²⁴·|x5|);
         // the controller's x5d moves with it (e5 unchanged) and the
         // telemetry reports the whole angle.
-        #[cfg(not(feature = "estimation"))]
+        #[cfg(feature = "test-stand-in")]
         let count = if count.unsigned_abs() >= stand_in::COUNTS_PER_TURN as u32 {
             let turn = stand_in::COUNTS_PER_TURN * count.signum();
             encoder::shift(turn);
@@ -249,7 +249,7 @@ fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) ->
             if same >= FROZEN_PERIODS {
                 seen |= faults::IMU_FROZEN;
             }
-            #[cfg(feature = "estimation")]
+            #[cfg(not(feature = "test-stand-in"))]
             {
                 let e = estimate::update(&mut estimator, &r, count, servo_angle);
                 report.state = e.x;
@@ -257,13 +257,13 @@ fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) ->
                     seen |= faults::ESTIMATE_NOT_READY;
                 }
             }
-            #[cfg(not(feature = "estimation"))]
+            #[cfg(feature = "test-stand-in")]
             {
                 report.state = estimator.update(&r, count);
             }
         } else {
             // No burst: the bus fault above holds the outputs off.
-            #[cfg(not(feature = "estimation"))]
+            #[cfg(feature = "test-stand-in")]
             estimator.skip(count);
         }
 
@@ -293,13 +293,13 @@ fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) ->
         }
         pin(dp, pins::RUN_LED, mode == Mode::Running);
         if mode == Mode::Running {
-            #[cfg(feature = "estimation")]
+            #[cfg(not(feature = "test-stand-in"))]
             let (half_us, duty) = {
                 let o = drives.command(&report.state, report.torque, report.estimate[0]);
                 servo_angle = o.servo_angle;
                 (o.servo_half_us, o.motor_duty)
             };
-            #[cfg(not(feature = "estimation"))]
+            #[cfg(feature = "test-stand-in")]
             let (half_us, duty) = (
                 stand_in::servo_half_us(report.torque[0]),
                 stand_in::motor_duty(report.torque[1]),
@@ -325,15 +325,15 @@ fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) ->
             outputs_off(dp);
             report.servo_half_us = servo::neutral(&dp.TC1);
             report.motor_duty = 0;
-            #[cfg(feature = "estimation")]
+            #[cfg(not(feature = "test-stand-in"))]
             {
                 servo_angle = 0.0;
             }
         }
 
-        #[cfg(not(feature = "estimation"))]
+        #[cfg(feature = "test-stand-in")]
         let x5 = report.state[4];
-        #[cfg(not(feature = "estimation"))]
+        #[cfg(feature = "test-stand-in")]
         {
             report.state[4] = x5 + f32::from(turns) * core::f32::consts::TAU;
         }
@@ -344,7 +344,7 @@ fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) ->
         report.max_awake_us = max_awake_us;
         report.overruns = overruns;
         send_report(dp, &report);
-        #[cfg(not(feature = "estimation"))]
+        #[cfg(feature = "test-stand-in")]
         {
             report.state[4] = x5;
         }

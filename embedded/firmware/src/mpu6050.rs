@@ -41,11 +41,11 @@ pub struct Raw {
 
 /// GYRO_CONFIG: ±250 °/s with the estimator (the range of
 /// spherebot_core::attitude::Mpu6050::default_ranges), ±500 °/s for the
-/// stand-in's rate words (spherebot_link::board).
-const GYRO_RANGE: u8 = if cfg!(feature = "estimation") {
-    0x00
-} else {
+/// test image's stand-in rate words (spherebot_link::board).
+const GYRO_RANGE: u8 = if cfg!(feature = "test-stand-in") {
     0x08
+} else {
+    0x00
 };
 
 /// Checks WHO_AM_I and configures: awake on the X-gyro clock, 1 kHz

@@ -1,12 +1,12 @@
-//! The stand-ins of the default image, the simplest that close the loop in
-//! the SITL (docs/FIRMWARE.md): the MPU6050's words and the encoder mapped
+//! The stand-ins of the test image (feature `test-stand-in`, tests only:
+//! this image cannot balance a real robot), the simplest that close the
+//! loop in the SITL (docs/FIRMWARE.md): the MPU6050's words and the encoder mapped
 //! straight to the states (spherebot_link::board): accelerometer X, Y, Z →
 //! x1, x3, x7; gyro X, Y, Z → x2, x4, x8; encoder → x5, and x6 its change
 //! over one period divided by T; duty proportional to torque: the servo
 //! pulse is 1 500 µs + τx · 62.5 µs/N·m, the motor duty τy · 100 per N·m,
-//! both clamped. The feature `estimation` replaces them with
-//! spherebot-core's estimator and actuator inverses (`estimate`,
-//! `actuation`).
+//! both clamped. Without the feature the image runs spherebot-core's
+//! estimator and actuator inverses (`estimate`, `actuation`).
 
 use crate::mpu6050::Raw;
 use spherebot_link::board::{

@@ -314,13 +314,13 @@ fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
 }
 
 /// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
-/// embedded/target/firmware-nano33ble-test-hang.elf; `None` and a line
+/// embedded/target/test/firmware-nano33ble-test-hang.elf; `None` and a line
 /// saying the test is skipped without it).
 fn hang_elf() -> Option<PathBuf> {
     let hang = std::env::var_os("SPHEREBOT_NRF_HANG_ELF").map_or_else(
         || {
             PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-                .join("../target/firmware-nano33ble-test-hang.elf")
+                .join("../target/test/firmware-nano33ble-test-hang.elf")
         },
         PathBuf::from,
     );
@@ -335,20 +335,30 @@ fn hang_elf() -> Option<PathBuf> {
 }
 
 /// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
-/// embedded/target/firmware-nano33ble-test-hang.elf; skipped without it):
-/// SetGain 255 hangs the loop 0.3 s after it closed; the watchdog resets
-/// the chip after its 64 ms, the image comes back with WATCHDOG_RESET
-/// reported and the outputs off, and the PC's session starts it again (it
-/// then waits for the robot, rocking with the outputs off, to be still
-/// for the gyro's calibration).
+/// embedded/target/test/firmware-nano33ble-test-hang.elf; skipped without
+/// it): SetGain 255 hangs the loop 0.3 s after it closed; the watchdog
+/// resets the chip after its 64 ms, the image comes back with
+/// WATCHDOG_RESET reported and the outputs off, and the PC's session
+/// starts it again: it then waits for the robot, rocking with the outputs
+/// off, to be still for the gyro's calibration, and the outputs stay off
+/// until the loop closes again (≥ 1 s after the boot; within the 3 s on
+/// the 3D plant, not on the decoupled one); on the decoupled and on the
+/// 3D plant (whose rows carry the pose).
 #[test]
-fn a_hang_is_reset_by_the_watchdog_and_started_again() {
+fn a_hang_is_reset_by_the_watchdog_and_started_again_on_either_plant() {
     let Some(hang) = hang_elf() else { return };
+    for s in &both_plants(3.0) {
+        hang_reset(&hang, s);
+    }
+}
+
+fn hang_reset(hang: &std::path::Path, s: &Scenario) {
     let script = Script {
         hang_at: Some(0.3),
         ..Script::default()
     };
-    let r = run(&hang, &short(3.0), &script).unwrap();
+    let r = run(hang, s, &script).unwrap();
+    assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     assert!(r.identity.contains("test-hang"), "{}", r.identity);
     assert_eq!(r.resets.len(), 1, "resets at {:?}", r.resets);
     // The first frame of the fresh boot: its period count starts again.
@@ -371,18 +381,47 @@ fn a_hang_is_reset_by_the_watchdog_and_started_again() {
         first.frame.period
     );
     assert!(first.frame.faults & faults::WATCHDOG_RESET != 0);
-    for f in &r.telemetry[k..] {
+    // The outputs stay off until the loop closes again, and it closes only
+    // after a fresh gyro calibration (100 still periods: ≥ 1 s after the
+    // boot), if the robot comes to rest within the run.
+    let again = r.telemetry[k..]
+        .iter()
+        .position(|f| f.frame.mode == Mode::Running);
+    eprintln!(
+        "sitl-nrf: hang on the {:?} plant: reset at {:.3} s, running again at {:?} s",
+        s.plant.kind,
+        first.t,
+        again.map(|j| r.telemetry[k + j].t)
+    );
+    let off_until = again.map_or(r.telemetry.len(), |j| k + j);
+    for f in &r.telemetry[k..off_until] {
         assert_eq!(
             (f.frame.servo_half_us, f.frame.motor_duty),
             (3000, 0),
             "t = {}",
             f.t
         );
+        assert_ne!(f.frame.mode, Mode::Running, "t = {}", f.t);
     }
-    let last = &r.telemetry.last().unwrap().frame;
-    assert_eq!(last.mode, Mode::Failsafe, "faults 0x{:04X}", last.faults);
-    assert_eq!(
-        last.faults & !faults::WATCHDOG_RESET,
-        faults::ESTIMATE_NOT_READY
-    );
+    match again {
+        Some(j) => {
+            let t = r.telemetry[k + j].t;
+            assert!(
+                t - first.t >= 1.0,
+                "running again {} s after the boot",
+                t - first.t
+            );
+            for f in &r.telemetry[k + j..] {
+                assert_eq!(f.frame.mode, Mode::Running, "t = {}", f.t);
+            }
+        }
+        None => {
+            let last = &r.telemetry.last().unwrap().frame;
+            assert_eq!(last.mode, Mode::Failsafe, "faults 0x{:04X}", last.faults);
+            assert_eq!(
+                last.faults & !faults::WATCHDOG_RESET,
+                faults::ESTIMATE_NOT_READY
+            );
+        }
+    }
 }

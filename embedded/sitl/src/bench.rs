@@ -16,11 +16,11 @@
 //! loop's RK4 step, the encoder edges toward the plant's angle; each
 //! sensor burst: the MPU6050's registers from the plant's truth
 //! (spherebot_sim::run::Probe). Two chains, by the scenario:
-//! - without `[hardware]`/`[estimation]` (the stand-in image): the
+//! - without `[hardware]`/`[estimation]` (the test image's stand-ins): the
 //!   stand-in actuator's torques then the scenario's actuator limits, the
 //!   encoder on x5, the `[sensor]` model's states through the stand-in
 //!   scaling;
-//! - with both (the `estimation` image): the servo's horn and the motor's
+//! - with both (the Nano image, the chain): the servo's horn and the motor's
 //!   duty ([`crate::actuators::Models`]) through the run loop's servo and
 //!   motor models of `[hardware]`, the encoder on the motor's angle α at
 //!   the motor's counts, and the raw words of `[estimation]`'s IMU model
@@ -801,7 +801,7 @@ pub fn run_with_peer(
         }),
         _ => {
             return Err(
-                "the firmware's estimation image needs both [hardware] and [estimation] (the stand-in image neither)"
+                "the Nano image (the chain) needs both [hardware] and [estimation] (the test image neither)"
                     .into(),
             )
         }

@@ -9,8 +9,8 @@
 //!
 //! ```no_run
 //! use spherebot_sim::scenario::Scenario;
-//! let scenario = Scenario::from_file("scenarios/paper-section-4.toml".as_ref()).unwrap();
-//! let elf = std::path::Path::new("embedded/firmware/target/avr-none/release/spherebot-firmware.elf");
+//! let scenario = Scenario::from_file("embedded/sitl/scenarios/switch-on-nano.toml".as_ref()).unwrap();
+//! let elf = std::path::Path::new("embedded/target/firmware-nano.elf");
 //! let run = spherebot_sitl::bench::run(elf, &scenario, Default::default()).unwrap();
 //! println!("x1(20 s) = {}", run.metrics.x1_final);
 //! ```

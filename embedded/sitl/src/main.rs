@@ -27,7 +27,7 @@ struct Args {
     /// The scenario file (TOML), as for `spherebot simulate`.
     #[arg(long, value_name = "FILE")]
     scenario: PathBuf,
-    /// The firmware image (embedded/firmware's spherebot-firmware.elf).
+    /// The firmware image: the Nano's (embedded/target/firmware-nano.elf).
     #[arg(long, value_name = "ELF")]
     firmware: PathBuf,
     /// Output directory [default: out/sitl/<scenario name>].
@@ -72,6 +72,26 @@ fn go(args: &Args) -> Result<bool, String> {
     identity
         .apply(&mut scenario, &source)
         .map_err(|e| format!("{}: {e}", args.scenario.display()))?;
+    // The bench's side of the image: the chain's sensors and actuators
+    // ([hardware] and [estimation]) or the test image's stand-ins (neither).
+    let chain = scenario.onboard.hardware.is_some() && scenario.onboard.estimation.is_some();
+    let stand_in = identity.features.iter().any(|f| f == "test-stand-in");
+    if chain == stand_in {
+        return Err(format!(
+            "{}: the image runs {}, so the scenario needs {}",
+            args.scenario.display(),
+            if stand_in {
+                "the test stand-ins"
+            } else {
+                "the chain"
+            },
+            if stand_in {
+                "neither [hardware] nor [estimation]"
+            } else {
+                "[hardware] and [estimation] (embedded/sitl/scenarios/switch-on-nano.toml)"
+            }
+        ));
+    }
     // Locked before the run: a second run into the same folder is refused now.
     let dir = args
         .out

@@ -1,10 +1,23 @@
-//! The firmware image in the loop. Needs the images built first (as
-//! `.ci/embedded` does): the default one (`SPHEREBOT_FIRMWARE_ELF`), one
-//! with the feature `test-hang` (`SPHEREBOT_FIRMWARE_HANG_ELF`) and one with
-//! the feature `estimation` linked for 64 KiB of flash and 4 KiB of RAM
-//! (`SPHEREBOT_FIRMWARE_ESTIMATION_ELF`; docs/FIRMWARE.md).
+//! The Nano firmware's images in the loop. Needs the images built first
+//! (as `.ci/embedded` does; docs/FIRMWARE.md):
+//! - the Nano image, the chain (`SPHEREBOT_NANO_ELF`, default
+//!   embedded/target/firmware-nano.elf; linked for 64 KiB of flash and 4
+//!   KiB of RAM: it does not fit the 328P): its estimate against the
+//!   host's, its identity and its budgets;
+//! - the test image, the stand-ins (feature `test-stand-in`,
+//!   `SPHEREBOT_TEST_STAND_IN_ELF`, default
+//!   embedded/target/test/firmware-nano-test-stand-in.elf), and the same
+//!   with `test-hang` (`SPHEREBOT_TEST_HANG_ELF`,
+//!   embedded/target/test/firmware-nano-test-stand-in-hang.elf): the
+//!   SITL's machinery (the emulator's timing, the plant's coupling and the
+//!   host agreement it gives, the link, the failsafes, the watchdog and the
+//!   panic handler of the board layer). The stand-ins are the host's
+//!   `[sensor]` model and `[actuator]` in the image's place, so these runs
+//!   test the bench and the board layer, never that an image a builder
+//!   can flash balances a robot (the default image's SITL, embedded/sitl-nrf,
+//!   does that).
 
-/// The estimation image's constants, checked here on the host.
+/// The Nano image's constants, checked here on the host.
 #[path = "../../firmware/src/robot.rs"]
 #[allow(dead_code)]
 mod robot;
@@ -25,16 +38,25 @@ fn elf(var: &str, default: &str) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(default));
     assert!(
         path.is_file(),
-        "{} missing: build it first (cd embedded/firmware && cargo build --release), or set {var}",
+        "{} missing: build it first (bash .ci/embedded), or set {var}",
         path.display()
     );
     path
 }
 
-fn firmware() -> PathBuf {
+/// The test image (stand-ins; tests only).
+fn test_image() -> PathBuf {
     elf(
-        "SPHEREBOT_FIRMWARE_ELF",
-        "../firmware/target/avr-none/release/spherebot-firmware.elf",
+        "SPHEREBOT_TEST_STAND_IN_ELF",
+        "../target/test/firmware-nano-test-stand-in.elf",
+    )
+}
+
+/// The test image with `test-hang`.
+fn hang_image() -> PathBuf {
+    elf(
+        "SPHEREBOT_TEST_HANG_ELF",
+        "../target/test/firmware-nano-test-stand-in-hang.elf",
     )
 }
 
@@ -61,7 +83,7 @@ fn section4() -> &'static Run {
     static RUN: OnceLock<Run> = OnceLock::new();
     RUN.get_or_init(|| {
         let wall = std::time::Instant::now();
-        let r = run(&firmware(), &scenario(), Script::default()).unwrap();
+        let r = run(&test_image(), &scenario(), Script::default()).unwrap();
         let wall = wall.elapsed().as_secs_f64();
         eprintln!(
             "sitl: 20 s of section 4 with the firmware in the loop in {wall:.1} s wall ({:.1}x real time, {:.0} Mcycles/s)",
@@ -119,10 +141,15 @@ fn keeps_100_hz_for_20_s_without_a_missed_tick() {
     assert_eq!(r.link_errors, 0);
 }
 
-/// Section 4's bounds (docs/REPRODUCTION.md, as crates/spherebot-sim/tests/closed_loop.rs
-/// pins them for the host): |x1(20 s)| ≤ 5e-3 rad, max |x6 − θ̇d| after 6 s ≤ 0.5 rad/s.
+/// The SITL's loop with the test image: section 4's bounds
+/// (docs/REPRODUCTION.md, as crates/spherebot-sim/tests/closed_loop.rs
+/// pins them for the host), |x1(20 s)| ≤ 5e-3 rad, max |x6 − θ̇d| after 6
+/// s ≤ 0.5 rad/s, through simavr, the virtual MPU6050 and the PWM
+/// registers. The stand-ins make this a test of the bench and of the AVR
+/// board layer's timing, not of an image a builder flashes (the default
+/// image's bounds are embedded/sitl-nrf's tests).
 #[test]
-fn closes_the_loop_within_the_section_4_bounds() {
+fn the_test_image_closes_the_loop_within_the_section_4_bounds() {
     let m = &section4().metrics;
     assert_eq!(m.diverged, spherebot_sim::metrics::DivergedField::No(false));
     assert!(m.x1_final.abs() <= 5e-3, "x1(20) = {}", m.x1_final);
@@ -134,9 +161,11 @@ fn closes_the_loop_within_the_section_4_bounds() {
     }
 }
 
-/// The firmware's metrics against the host's f32 UESMC on the same scenario
-/// (same rate, the firmware's measured computation delay, the same sensor
-/// model). What differs, and so what the tolerances cover:
+/// The test image's metrics against the host's f32 UESMC on the same
+/// scenario (same rate, the image's measured computation delay, the same
+/// sensor model, which the stand-ins pass through): a check that the
+/// SITL's loop is the host's loop with an image in it. What differs, and
+/// so what the tolerances cover:
 /// - x6: the firmware takes it from the encoder, as the count's change over
 ///   one period (the mean rate over the last 10 ms, in steps of 0.038 rad/s),
 ///   the host from the sensor model; this is the largest term, and it acts
@@ -153,7 +182,7 @@ fn closes_the_loop_within_the_section_4_bounds() {
 /// they may differ by half of it, 2.5e-3 rad. Ξ̂ metrics are not
 /// compared: the SITL logs Ξ̂ from telemetry, one UART frame late.
 #[test]
-fn agrees_with_the_host_simulation() {
+fn the_test_image_agrees_with_the_host_simulation() {
     let s = scenario();
     let host = run_scenario::<f32>(&s, &mut NoRows).unwrap().metrics;
     let fw = &section4().metrics;
@@ -206,14 +235,16 @@ fn agrees_with_the_host_simulation() {
     );
 }
 
-/// Flash ≤ 30 KiB (2 KiB left for the bootloader); static RAM + the deepest
-/// stack ≤ 1 792 B, so 256 B of the 2 048 were never touched.
+/// The test image fits the chip as it is, so that the machinery's tests
+/// run on simavr's 328P unchanged (its 2 KiB of RAM, the stack's real
+/// top): flash ≤ 30 KiB (2 KiB left for a bootloader); static RAM + the
+/// deepest stack ≤ 1 792 B, so 256 B of the 2 048 were never touched.
 #[test]
-fn fits_the_chip_with_margin() {
-    let image = Image::read(&firmware()).unwrap();
+fn the_test_image_fits_the_chip_with_margin() {
+    let image = Image::read(&test_image()).unwrap();
     let stack = image.stack_used(&section4().ram);
     eprintln!(
-        "firmware: flash {} B, static RAM {} B, deepest stack {stack} B",
+        "firmware: test image: flash {} B, static RAM {} B, deepest stack {stack} B",
         image.flash(),
         image.static_ram()
     );
@@ -245,7 +276,7 @@ fn nacking_or_frozen(s: &Scenario) {
         frozen: Some((2.2, 2.32)),
         ..Script::default()
     };
-    let r = run(&firmware(), s, script).unwrap();
+    let r = run(&test_image(), s, script).unwrap();
     assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     let off = r
         .safe_changes
@@ -307,7 +338,7 @@ fn silent_link(s: &Scenario) {
         link_silent_from: Some(1.0),
         ..Script::default()
     };
-    let r = run(&firmware(), s, script).unwrap();
+    let r = run(&test_image(), s, script).unwrap();
     assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     let off = r
         .safe_changes
@@ -325,18 +356,29 @@ fn silent_link(s: &Scenario) {
 
 /// A hang (the test-hang image stops feeding the watchdog on command at
 /// 1 s): the watchdog resets the chip within its 64 ms, the firmware comes
-/// back reporting the reset, and closes the loop again after Start.
+/// back reporting the reset, and closes the loop again after Start; on the
+/// decoupled and on the 3D plant (whose rows carry the pose). The 3D run
+/// ends at 1.6 s, 0.3 s after the loop is running again: the test image's
+/// stand-ins do not balance the 3D plant for long (unfaulted, its ζ passes
+/// −π/2 at 2.68 s of section 4), so running beyond that would test them,
+/// not the watchdog's recovery.
 #[test]
-fn the_watchdog_recovers_a_hang() {
-    let hang = elf(
-        "SPHEREBOT_FIRMWARE_HANG_ELF",
-        "../firmware/target/test-hang/avr-none/release/spherebot-firmware.elf",
-    );
+fn the_watchdog_recovers_a_hang_on_either_plant() {
+    let hang = hang_image();
+    let [decoupled, _] = both_plants(3.0);
+    let [_, three_d] = both_plants(1.6);
+    for s in &[decoupled, three_d] {
+        recovers_a_hang(&hang, s);
+    }
+}
+
+fn recovers_a_hang(hang: &std::path::Path, s: &Scenario) {
     let script = Script {
         hang_at: Some(1.0),
         ..Script::default()
     };
-    let r = run(&hang, &short(3.0), script).unwrap();
+    let r = run(hang, s, script).unwrap();
+    assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     assert_eq!(r.resets.len(), 1, "resets: {:?}", r.resets);
     let reset_t = (r.resets[0] as f64 - r.start_cycle as f64) / 16e6;
     assert!(
@@ -374,10 +416,7 @@ fn the_watchdog_recovers_a_hang() {
 /// on the 3D plant (whose rows carry the pose).
 #[test]
 fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
-    let image = elf(
-        "SPHEREBOT_FIRMWARE_HANG_ELF",
-        "../firmware/target/test-hang/avr-none/release/spherebot-firmware.elf",
-    );
+    let image = hang_image();
     for s in &both_plants(1.5) {
         panics_safely(&image, s);
     }
@@ -422,19 +461,17 @@ fn panics_safely(image: &std::path::Path, s: &Scenario) {
         .any(|f| f.t > off.0 + 0.011 && f.cycle < r.resets[0]));
 }
 
-fn estimation_firmware() -> PathBuf {
-    elf(
-        "SPHEREBOT_FIRMWARE_ESTIMATION_ELF",
-        "../firmware/target/estimation/avr-none/release/spherebot-firmware.elf",
-    )
+/// The Nano image (the chain).
+fn nano_image() -> PathBuf {
+    elf("SPHEREBOT_NANO_ELF", "../target/firmware-nano.elf")
 }
 
-/// The estimation image's constants pass the core's validation (the image
+/// The Nano image's constants pass the core's validation (the image
 /// carries none) and are the SITL scenario's `[hardware]` and
 /// `[estimation]`, so that the plant's models are the parts the firmware
 /// inverts.
 #[test]
-fn the_estimation_constants_are_valid_and_the_scenarios() {
+fn the_nano_image_constants_are_valid_and_the_scenarios() {
     use spherebot_core::motor_drive::MotorDrive;
     use spherebot_core::servo_drive::ServoDrive;
     use spherebot_core::state_estimate::StateEstimator;
@@ -480,13 +517,15 @@ fn estimation_scenario(duration: f64) -> Scenario {
 /// estimator computes on the host from the same words (to 1e-6: the two
 /// f32 maths may round differently; measured 2e-8), and the calibrated attitude is the still
 /// pose's to within the accelerometer bias the model keeps (2 mg: 2 mrad).
-/// Prints the image's budgets, which do not fit the chip (docs/FIRMWARE.md).
+/// Prints the image's budgets and checks that they do not fit the chip,
+/// as docs/FIRMWARE.md says: more flash than Optiboot leaves (32 256 B) and
+/// a running period awake longer than the period.
 #[test]
-fn the_estimation_image_estimates_what_the_core_does() {
+fn the_nano_image_estimates_what_the_core_does_and_does_not_fit_the_328p() {
     use spherebot_core::attitude::Mpu6050;
     use spherebot_core::state_estimate::StateEstimator;
     use spherebot_sim::imu::Imu;
-    let elf = estimation_firmware();
+    let elf = nano_image();
     let s = estimation_scenario(0.3);
     let r = run(&elf, &s, Script::default()).unwrap();
     let e = s.onboard.estimation.unwrap();
@@ -544,13 +583,22 @@ fn the_estimation_image_estimates_what_the_core_does() {
     let image = Image::read(&elf).unwrap();
     let running = r.awake.iter().rev().map(|a| a.cycles).max().unwrap();
     eprintln!(
-        "sitl: estimation image: flash {} B, static RAM {} + deepest stack {} B = {} B, worst period awake {} cycles of {}, firmware vs host estimate max |Δ| {worst:.1e}",
+        "sitl: Nano image: flash {} B, static RAM {} + deepest stack {} B = {} B, worst period awake {} cycles of {}, firmware vs host estimate max |Δ| {worst:.1e}",
         image.flash(),
         image.static_ram(),
         image.stack_used(&r.ram),
         image.static_ram() as usize + image.stack_used(&r.ram),
         running,
         PERIOD_CYCLES
+    );
+    assert!(
+        image.flash() > 32_256,
+        "flash {} B: it fits now",
+        image.flash()
+    );
+    assert!(
+        running > PERIOD_CYCLES,
+        "awake {running} cycles: it keeps its period now"
     );
 }
 
@@ -618,7 +666,7 @@ fn a_gain_set_mid_run_takes_effect_and_a_bad_one_is_refused() {
         ],
         ..Script::default()
     };
-    let r = run(&firmware(), &short(2.5), script).unwrap();
+    let r = run(&test_image(), &short(2.5), script).unwrap();
     let config = ControllerConfig {
         params: RobotParams::<f32>::SECTION4,
         gains: GainSet::<f32>::CORRECTED,
@@ -692,7 +740,7 @@ fn a_gain_set_mid_run_takes_effect_and_a_bad_one_is_refused() {
         assert_eq!(f.mode, Mode::Running, "t = {t}: 0x{:04X}", f.faults);
     }
     // The gain's path (check, the UE's constants recomputed) within the RAM budget.
-    let image = Image::read(&firmware()).unwrap();
+    let image = Image::read(&test_image()).unwrap();
     let ram = image.static_ram() + image.stack_used(&r.ram) as u64;
     eprintln!(
         "sitl: gain set at {set_at} s (k2 = {k2}): firmware vs host replay max |Δτ| {worst:.1e} N·m; the replay without it departs by {departed:.2e} N·m (before it {worst_before:.1e}); {on_the_surface} of {compared} torques with |S| < 1e-5 left out; static RAM + deepest stack {ram} B"
@@ -751,7 +799,7 @@ fn a_burst_of_commands_loses_none() {
         )),
         ..Script::default()
     };
-    let r = run(&firmware(), &short(0.3), script).unwrap();
+    let r = run(&test_image(), &short(0.3), script).unwrap();
     let running: Vec<_> = frames(&r)
         .filter(|(_, f)| f.mode == Mode::Running)
         .collect();
@@ -800,7 +848,7 @@ fn absurd_setpoints_are_refused_at_the_link() {
         )),
         ..Script::default()
     };
-    let r = run(&firmware(), &short(1.0), script).unwrap();
+    let r = run(&test_image(), &short(1.0), script).unwrap();
     let refused = r
         .telemetry
         .iter()
@@ -827,7 +875,7 @@ fn a_late_start_closes_the_loop() {
         start_at: 1.5,
         ..Script::default()
     };
-    let r = run(&firmware(), &short(1.0), script).unwrap();
+    let r = run(&test_image(), &short(1.0), script).unwrap();
     let before: Vec<_> = r.telemetry.iter().filter(|f| f.t < 0.0).collect();
     assert!(
         before.len() > 140,
@@ -846,26 +894,38 @@ fn a_late_start_closes_the_loop() {
 }
 
 /// The images say what they are (the `SPHEREBOT_IDENTITY` symbol), and the
-/// SHA-256 is the ELF file's.
+/// SHA-256 is the ELF file's: the Nano image runs the chain
+/// (`estimation`), the test images say `test-stand-in`.
 #[test]
 fn the_images_identity_is_read_from_the_elf() {
-    let id = spherebot_sitl::identity::read(&firmware()).unwrap();
+    let nano = spherebot_sitl::identity::read(&nano_image()).unwrap();
+    assert_eq!(nano.controller.name(), "uesmc");
+    assert_eq!(nano.period, 0.01);
+    assert!(
+        nano.features.iter().any(|f| f == "estimation"),
+        "{:?}",
+        nano.features
+    );
+    assert!(
+        !nano.features.iter().any(|f| f.starts_with("test-")),
+        "{:?}",
+        nano.features
+    );
+    let id = spherebot_sitl::identity::read(&test_image()).unwrap();
     assert_eq!(id.controller.name(), "uesmc");
     assert_eq!(id.preset.name(), "corrected");
     assert_eq!(id.period, 0.01);
-    assert_eq!(id.features, ["uesmc"]);
+    assert_eq!(id.features, ["uesmc", "test-stand-in"]);
     assert_eq!(id.sha256.len(), 64);
     assert!(id
         .sha256
         .chars()
         .all(|c| c.is_ascii_digit() || ('a'..='f').contains(&c)));
-    let hang = elf(
-        "SPHEREBOT_FIRMWARE_HANG_ELF",
-        "../firmware/target/test-hang/avr-none/release/spherebot-firmware.elf",
-    );
+    let hang = hang_image();
     let h = spherebot_sitl::identity::read(&hang).unwrap();
-    assert_eq!(h.features, ["uesmc", "test-hang"]);
+    assert_eq!(h.features, ["uesmc", "test-stand-in", "test-hang"]);
     assert_ne!(h.sha256, id.sha256);
+    assert_ne!(nano.sha256, id.sha256);
 }
 
 /// `spherebot-sitl` with a scenario naming PID, another preset, another
@@ -886,7 +946,7 @@ fn a_scenario_that_is_not_the_image_is_refused_before_it_runs() {
             .arg("--scenario")
             .arg(scenario)
             .arg("--firmware")
-            .arg(firmware())
+            .arg(test_image())
             .arg("--out")
             .arg(out)
             .output()
@@ -928,12 +988,15 @@ fn a_scenario_that_is_not_the_image_is_refused_before_it_runs() {
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     use sha2::Digest;
-    let want: String = sha2::Sha256::digest(std::fs::read(firmware()).unwrap())
+    let want: String = sha2::Sha256::digest(std::fs::read(test_image()).unwrap())
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect();
     assert_eq!(m["firmware"]["sha256"], want.as_str());
-    assert_eq!(m["firmware"]["features"], serde_json::json!(["uesmc"]));
+    assert_eq!(
+        m["firmware"]["features"],
+        serde_json::json!(["uesmc", "test-stand-in"])
+    );
     // Staged and renamed together: every file, no temporary left.
     for f in ["trajectory.csv", "telemetry.csv", "timing.json"] {
         assert!(out.join(f).is_file(), "{f}");
@@ -982,7 +1045,7 @@ fn bring_up_commands_drive_the_outputs_only_while_idle_and_bounded() {
         )),
         ..Script::default()
     };
-    let r = run(&firmware(), &short(0.3), script).unwrap();
+    let r = run(&test_image(), &short(0.3), script).unwrap();
     let at = |f: &spherebot_sitl::bench::Received| f.cycle as f64 / 16e6;
     let jogged: Vec<_> = r
         .telemetry
@@ -1031,7 +1094,7 @@ fn bring_up_commands_are_refused_while_running() {
         burst: Some((0.5, vec![Command::MotorDuty { duty: 40 }])),
         ..Script::default()
     };
-    let r = run(&firmware(), &short(0.8), script).unwrap();
+    let r = run(&test_image(), &short(0.8), script).unwrap();
     let refused = r
         .telemetry
         .iter()

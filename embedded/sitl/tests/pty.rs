@@ -1,7 +1,7 @@
 //! `spherebot telemetry` against the firmware in the loop, through the
 //! pseudo-terminal of `spherebot-sitl --pty`: the same tool a robot builder
 //! points at the robot's serial port, end to end without hardware. Needs the
-//! firmware image (as tests/firmware.rs) and the `spherebot` binary
+//! test image (the stand-ins, as tests/firmware.rs) and the `spherebot` binary
 //! (`SPHEREBOT_CLI`, default the workspace's target/release/spherebot);
 //! without the binary it prints one "skipped" line.
 
@@ -37,12 +37,14 @@ fn telemetry_over_a_pseudo_terminal_decodes_every_frame() {
         );
         return;
     }
-    let elf = std::env::var_os("SPHEREBOT_FIRMWARE_ELF")
+    // The test image (stand-ins, 100 Hz on the 328P): the pseudo-terminal
+    // and the tool are under test here, not the image.
+    let elf = std::env::var_os("SPHEREBOT_TEST_STAND_IN_ELF")
         .map(PathBuf::from)
-        .unwrap_or_else(|| manifest("../firmware/target/avr-none/release/spherebot-firmware.elf"));
+        .unwrap_or_else(|| manifest("../target/test/firmware-nano-test-stand-in.elf"));
     assert!(
         elf.is_file(),
-        "{} missing: build the firmware first",
+        "{} missing: build the test image first (bash .ci/embedded)",
         elf.display()
     );
     let dir = std::env::temp_dir().join(format!("spherebot-sitl-pty-{}", std::process::id()));

@@ -74,8 +74,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub scenario: PathBuf,
 
-    /// The firmware image: an AVR one (embedded/target/firmware.elf) or the
-    /// Nano 33 BLE's (embedded/target/firmware-nano33ble.elf).
+    /// The firmware image: the default one (embedded/target/firmware.elf,
+    /// the Nano 33 BLE's), or the paper's Nano's (embedded/target/firmware-nano.elf).
     #[arg(long, value_name = "ELF")]
     pub firmware: PathBuf,
 
@@ -169,8 +169,9 @@ mod tests {
     fn the_elf_machine_picks_the_sitl() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../embedded/target");
         for (file, want) in [
-            ("firmware.elf", Sitl::Avr),
+            ("firmware.elf", Sitl::Arm),
             ("firmware-nano33ble.elf", Sitl::Arm),
+            ("firmware-nano.elf", Sitl::Avr),
         ] {
             let path = root.join(file);
             if path.is_file() {
