@@ -1,4 +1,4 @@
-//! The controller of this image (feature `uesmc`, default; `pid` or
+//! The test image's controller (feature `uesmc`, default; `pid` or
 //! `nnsmc`), built from a configuration checked when the image is compiled:
 //! the robot of section 4, the corrected gains (docs/REPRODUCTION.md), T =
 //! the loop period. The image carries no validation code or messages.
@@ -16,7 +16,8 @@ pub use spherebot_core::Uesmc as Law;
 /// The active controller type.
 pub type Active = Law<f32>;
 
-pub use crate::robot::PERIOD;
+/// T, s: the loop's period.
+pub const PERIOD: f32 = spherebot_link::board::PERIOD_MS as f32 / 1000.0;
 
 /// The configuration the firmware runs; a bad value is a compile error.
 pub const CONFIG: ValidatedConfig<f32> = match ValidatedConfig::<f32>::checked(ControllerConfig {
@@ -66,7 +67,6 @@ pub fn restart(ctrl: &mut Active) {
 
 /// The origin of the x5 measurement moved by `delta` rad
 /// (`Guarded::shift_position_origin`), in a frame of its own.
-#[cfg_attr(not(feature = "test-stand-in"), allow(dead_code))]
 #[inline(never)]
 pub fn shift_origin(ctrl: &mut Active, delta: f32) {
     ctrl.shift_position_origin(delta);

@@ -51,7 +51,7 @@ fn step(d: i32) {
 
 /// Moves the count's origin: the count drops by `counts` (the edges keep
 /// counting from there).
-#[cfg_attr(not(feature = "test-stand-in"), allow(dead_code))]
+#[cfg_attr(feature = "chain", allow(dead_code))]
 pub fn shift(counts: i32) {
     interrupt::free(|cs| {
         let c = COUNT.borrow(cs);

@@ -107,7 +107,9 @@ impl Inbox {
                         }
                     }
                     #[cfg(feature = "test-hang")]
-                    Command::SetGain { index: 255, .. } => loop {},
+                    Command::SetGain { index: 255, .. } => loop {
+                        core::sync::atomic::compiler_fence(core::sync::atomic::Ordering::SeqCst);
+                    },
                     #[cfg(feature = "test-hang")]
                     Command::SetGain { index: 254, .. } => panic!(),
                     Command::SetGain { index, value } => {

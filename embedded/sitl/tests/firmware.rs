@@ -17,8 +17,9 @@
 //!   can flash balances a robot (the default image's SITL, embedded/sitl-nrf,
 //!   does that).
 
-/// The Nano image's constants, checked here on the host.
-#[path = "../../firmware/src/robot.rs"]
+/// The Nano image's constants (spherebot-app's, both boards'), checked here
+/// on the host.
+#[path = "../../app/src/robot.rs"]
 #[allow(dead_code)]
 mod robot;
 
@@ -498,15 +499,14 @@ fn the_nano_image_constants_are_valid_and_the_scenarios() {
     assert_eq!(s.control_period as f32, robot::PERIOD);
 }
 
-/// scenarios/hardware-section-5.toml with the robot held still at the
-/// start with its servo centred (β = 0: x3 = 0 at zero tilt, x6 = 0), as
-/// the firmware's servo is before the loop closes.
+/// The Nano image's scenario (scenarios/switch-on-nano.toml), with the
+/// robot held still upright, its servo centred (β = 0: x3 = 0 at zero
+/// tilt) and pitched as scenarios/hardware-section-5.toml's, as the
+/// firmware's servo is before the loop closes.
 fn estimation_scenario(duration: f64) -> Scenario {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/hardware-section-5.toml");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/switch-on-nano.toml");
     let mut s = Scenario::from_file(&path).unwrap();
-    s.initial[2] = 0.0;
-    s.initial[5] = 0.0;
+    s.initial = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.078, 0.0];
     s.duration = duration;
     s
 }
