@@ -1,6 +1,6 @@
 //! A virtual quadrature encoder: edges on A (PD2) and B (PD3) that follow
 //! a plant angle (the stand-in's: the shell angle x5 at
-//! spherebot_link::board's counts; the estimation image's: the motor's
+//! spherebot_link::board's counts; the Nano image's (the chain): the motor's
 //! angle α = γ_b + x5 at the `[hardware]` motor's counts),
 //! one edge at a time so that each reaches the firmware's interrupt.
 

@@ -24,7 +24,7 @@ pub struct Image {
     pub heap_start: usize,
     /// Data-space address of `__stack`, the top of the stack: [`RAMEND`]
     /// unless the image was linked for more RAM than the chip has (the
-    /// estimation image, for measuring only).
+    /// Nano image, for measuring only).
     pub stack_top: usize,
 }
 

@@ -2,7 +2,7 @@
 //! configuration writes, and the data registers filled at the start of each
 //! burst: from a measured state (the simulator's `[sensor]` model) through
 //! the firmware's stand-in scaling (spherebot_link::board), or the raw words
-//! of spherebot_sim::imu's MPU6050 model for the estimation image. Faults: NACK (the
+//! of spherebot_sim::imu's MPU6050 model for the Nano image (the chain). Faults: NACK (the
 //! chip does not answer its address) and frozen data (the data registers
 //! stop changing).
 

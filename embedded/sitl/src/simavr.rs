@@ -81,7 +81,7 @@ impl Avr {
                 return Err("simavr has no atmega328p model".into());
             }
             // An image beyond the 328P's 32 KiB of flash or 2 KiB of RAM
-            // (the estimation image, linked for more, for measuring only: it
+            // (the Nano image, linked for more, for measuring only: it
             // does not fit the chip) gets a 64 KiB flash and RAM up to its
             // stack's top; the core, its timing and its 2-byte return
             // addresses are the 328P's either way.

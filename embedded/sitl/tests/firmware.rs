@@ -108,7 +108,7 @@ fn boots_identifies_the_sensor_and_configures_it() {
     let r = section4();
     assert!(r.identity_reads >= 1);
     // PWR_MGMT_1 = 1 (awake, X-gyro clock), GYRO_CONFIG = 0x08 (±500 °/s:
-    // the stand-in image's rate words).
+    // the test image's stand-in rate words).
     assert!(r.mpu_writes.contains(&(0x6B, 0x01)), "{:?}", r.mpu_writes);
     assert!(r.mpu_writes.contains(&(0x1B, 0x08)), "{:?}", r.mpu_writes);
     let first = &r.telemetry[0].frame;
@@ -265,7 +265,7 @@ fn the_test_image_fits_the_chip_with_margin() {
 /// fifth identical burst fails safe, and the loop closes again after.
 #[test]
 fn a_nacking_or_frozen_sensor_fails_safe_and_recovers() {
-    // The decoupled plant only: on the 3D plant the stand-in image's
+    // The decoupled plant only: on the 3D plant the test image's
     // robot, its outputs off for the 0.5 s NACK, diverges at 1.79 s (the
     // balance pendulum past π/2), before the freeze.
     nacking_or_frozen(&short(3.5));
