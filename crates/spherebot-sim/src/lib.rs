@@ -32,4 +32,5 @@ pub mod sensor;
 pub mod servo;
 pub mod sink;
 pub mod telemetry;
+pub mod telemetry_csv;
 pub mod trajectory;

@@ -15,6 +15,7 @@ use spherebot_sim::output::write_trajectory_csv;
 use spherebot_sim::report::{MetricsReport, Provenance};
 use spherebot_sim::run::Identity;
 use spherebot_sim::scenario::Scenario;
+use spherebot_sim::telemetry_csv;
 use spherebot_sitl_nrf::bench::{run, Script};
 use spherebot_sitl_nrf::elf::Image;
 use std::path::PathBuf;
@@ -104,7 +105,18 @@ fn real_main() -> Result<bool, String> {
         "unmodelled_addresses": r.unmodelled,
     });
     let timing = stage_json(&timing, &out.join("timing.json"))?;
-    commit_all(vec![trajectory, metrics, timing])?;
+    // Every decoded frame (spherebot_sim::telemetry_csv, the AVR SITL's
+    // format; this bench keeps no cycle per frame).
+    let path = out.join("telemetry.csv");
+    let mut telemetry = Staged::create(&path)?;
+    let frames = r.telemetry.iter().map(|f| telemetry_csv::Arrival {
+        t: f.t,
+        cycle: None,
+        frame: &f.frame,
+    });
+    telemetry_csv::write(frames, telemetry.writer())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    commit_all(vec![trajectory, metrics, telemetry, timing])?;
     if mcap {
         spherebot_sim::mcap_log::write_mcap_file(
             &r.rows,

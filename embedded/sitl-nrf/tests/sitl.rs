@@ -425,3 +425,63 @@ fn hang_reset(hang: &std::path::Path, s: &Scenario) {
         }
     }
 }
+
+/// `spherebot-sitl-nrf` writes, staged and renamed together into its
+/// folder, trajectory.csv, metrics.json, timing.json and telemetry.csv:
+/// every decoded frame in spherebot_sim::telemetry_csv's format (the AVR
+/// SITL's), from the idle frames of the calibration to the running ones.
+#[test]
+fn the_binary_writes_every_frame_to_telemetry_csv() {
+    let dir = std::env::temp_dir().join(format!("spherebot-sitl-nrf-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/switch-on-nano33ble.toml"),
+    )
+    .unwrap()
+    .replace("duration = 20.0", "duration = 0.3");
+    let scenario = dir.join("short.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_spherebot-sitl-nrf"))
+        .arg("--firmware")
+        .arg(elf())
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "trajectory.csv",
+        "metrics.json",
+        "timing.json",
+        "telemetry.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    for e in std::fs::read_dir(&out).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.contains(".partial-"), "{name} left");
+    }
+    let csv = std::fs::read_to_string(out.join("telemetry.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        spherebot_sim::telemetry_csv::HEADER.join(",")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // The calibration's idle frames (~1.05 s) and the 0.3 s running.
+    assert!(rows.len() > 120, "{} rows", rows.len());
+    assert!(rows
+        .iter()
+        .all(|r| r.len() == spherebot_sim::telemetry_csv::HEADER.len()));
+    for w in rows.windows(2) {
+        let p = |r: &[&str]| r[1].parse::<u32>().unwrap();
+        assert_eq!(p(&w[1]), p(&w[0]) + 1, "a frame missing");
+    }
+    assert_eq!(rows[0][2], "Idle");
+    assert_eq!(rows.last().unwrap()[2], "Running");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

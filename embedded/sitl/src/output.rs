@@ -12,6 +12,7 @@ use spherebot_sim::files::{commit_all, stage_json, OutputDir, Staged};
 use spherebot_sim::output::write_trajectory_csv;
 use spherebot_sim::report::{MetricsReport, Provenance};
 use spherebot_sim::scenario::Scenario;
+use spherebot_sim::telemetry_csv;
 use std::path::Path;
 
 /// `timing.json`: the firmware's loop and budgets as measured in the run.
@@ -98,81 +99,16 @@ impl Timing {
     }
 }
 
-/// The header of `telemetry.csv`.
-pub const TELEMETRY_HEADER: [&str; 27] = [
-    "t",
-    "period",
-    "mode",
-    "faults",
-    "x1",
-    "x2",
-    "x3",
-    "x4",
-    "x5",
-    "x6",
-    "x7",
-    "x8",
-    "tau_x",
-    "tau_y",
-    "setpoint_velocity",
-    "setpoint_lean",
-    "xi_hat_x",
-    "xi_hat_y",
-    "x3d",
-    "x7d",
-    "servo_half_us",
-    "motor_duty",
-    "awake_us",
-    "max_awake_us",
-    "overruns",
-    "cycle",
-    "fault_names",
-];
-
-/// Writes `telemetry.csv` into `w`: one row per decoded frame, with the
-/// plant time it arrived (`path` names it in errors).
+/// Writes `telemetry.csv` into `w` (spherebot_sim::telemetry_csv, the
+/// Nano 33 BLE SITL's format): one row per decoded frame, with the plant
+/// time and the cycle it arrived (`path` names it in errors).
 pub fn write_telemetry(run: &Run, w: impl std::io::Write, path: &Path) -> Result<(), String> {
-    let fail = |e: csv::Error| format!("cannot write {}: {e}", path.display());
-    let mut w = csv::Writer::from_writer(w);
-    w.write_record(TELEMETRY_HEADER).map_err(fail)?;
-    for r in &run.telemetry {
-        let f = &r.frame;
-        let mut rec = vec![
-            r.t.to_string(),
-            f.period.to_string(),
-            format!("{:?}", f.mode),
-            format!("0x{:04X}", f.faults),
-        ];
-        for v in f
-            .state
-            .iter()
-            .chain(&f.torque)
-            .chain([&f.setpoint.velocity, &f.setpoint.lean])
-            .chain(&f.estimate)
-            .chain(&f.reference)
-        {
-            rec.push(v.to_string());
-        }
-        for v in [
-            f.servo_half_us as i64,
-            f.motor_duty as i64,
-            f.awake_us as i64,
-            f.max_awake_us as i64,
-            f.overruns as i64,
-            r.cycle as i64,
-        ] {
-            rec.push(v.to_string());
-        }
-        // The bits by name (spherebot_link::FAULT_NAMES), '+'-joined.
-        rec.push(
-            spherebot_link::fault_names(f.faults)
-                .collect::<Vec<_>>()
-                .join("+"),
-        );
-        w.write_record(&rec).map_err(fail)?;
-    }
-    w.flush()
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    let frames = run.telemetry.iter().map(|r| telemetry_csv::Arrival {
+        t: r.t,
+        cycle: Some(r.cycle),
+        frame: &r.frame,
+    });
+    telemetry_csv::write(frames, w).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// Writes trajectory.csv, metrics.json (with the provenance of `scenario`,
