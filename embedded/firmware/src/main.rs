@@ -6,7 +6,7 @@
 //! the encoder, the state estimate, start-up, UESMC, the inverses, the
 //! PWMs, one telemetry frame), the overrun check, the watchdog fed. This
 //! image does not fit the ATmega328P (docs/FIRMWARE.md: build.rs links it
-//! for 64 KiB of flash and 4 KiB of RAM, for the SITL's measurements);
+//! for 64 KiB of flash and 8 KiB of RAM, for the SITL's measurements);
 //! the board a builder flashes is the Nano 33 BLE (embedded/nrf52840).
 //! With the test-only feature `test-stand-in` the image is the SITL
 //! machinery's test image instead (`stand_in_loop`). docs/FIRMWARE.md has

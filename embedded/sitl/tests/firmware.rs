@@ -1,7 +1,7 @@
 //! The Nano firmware's images in the loop. Needs the images built first
 //! (as `.ci/embedded` does; docs/FIRMWARE.md):
 //! - the Nano image, the chain (`SPHEREBOT_NANO_ELF`, default
-//!   embedded/target/firmware-nano.elf; linked for 64 KiB of flash and 4
+//!   embedded/target/firmware-nano.elf; linked for 64 KiB of flash and 8
 //!   KiB of RAM: it does not fit the 328P): its estimate against the
 //!   host's, its identity and its budgets;
 //! - the test image, the stand-ins (feature `test-stand-in`,
