@@ -367,13 +367,13 @@ fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
 }
 
 /// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
-/// embedded/target/firmware-nano33ble-test-hang.elf; `None` and a line
+/// embedded/target/test/firmware-nano33ble-test-hang.elf; `None` and a line
 /// saying the test is skipped without it).
 fn hang_elf() -> Option<PathBuf> {
     let hang = std::env::var_os("SPHEREBOT_NRF_HANG_ELF").map_or_else(
         || {
             PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-                .join("../target/firmware-nano33ble-test-hang.elf")
+                .join("../target/test/firmware-nano33ble-test-hang.elf")
         },
         PathBuf::from,
     );
@@ -388,20 +388,30 @@ fn hang_elf() -> Option<PathBuf> {
 }
 
 /// The test-hang image (SPHEREBOT_NRF_HANG_ELF, or
-/// embedded/target/firmware-nano33ble-test-hang.elf; skipped without it):
-/// SetGain 255 hangs the loop 0.3 s after it closed; the watchdog resets
-/// the chip after its 64 ms, the image comes back with WATCHDOG_RESET
-/// reported and the outputs off, and the PC's session starts it again (it
-/// then waits for the robot, rocking with the outputs off, to be still
-/// for the gyro's calibration).
+/// embedded/target/test/firmware-nano33ble-test-hang.elf; skipped without
+/// it): SetGain 255 hangs the loop 0.3 s after it closed; the watchdog
+/// resets the chip after its 64 ms, the image comes back with
+/// WATCHDOG_RESET reported and the outputs off, and the PC's session
+/// starts it again: it then waits for the robot, rocking with the outputs
+/// off, to be still for the gyro's calibration, and the outputs stay off
+/// until the loop closes again (≥ 1 s after the boot; within the 3 s on
+/// the 3D plant, not on the decoupled one); on the decoupled and on the
+/// 3D plant (whose rows carry the pose).
 #[test]
-fn a_hang_is_reset_by_the_watchdog_and_started_again() {
+fn a_hang_is_reset_by_the_watchdog_and_started_again_on_either_plant() {
     let Some(hang) = hang_elf() else { return };
+    for s in &both_plants(3.0) {
+        hang_reset(&hang, s);
+    }
+}
+
+fn hang_reset(hang: &std::path::Path, s: &Scenario) {
     let script = Script {
         hang_at: Some(0.3),
         ..Script::default()
     };
-    let r = run(&hang, &short(3.0), &script).unwrap();
+    let r = run(hang, s, &script).unwrap();
+    assert_eq!(r.rows[0].pose.is_some(), s.plant.kind == PlantKind::ThreeD);
     assert!(r.identity.contains("test-hang"), "{}", r.identity);
     assert_eq!(r.resets.len(), 1, "resets at {:?}", r.resets);
     // The first frame of the fresh boot: its period count starts again.
@@ -434,18 +444,107 @@ fn a_hang_is_reset_by_the_watchdog_and_started_again() {
         "boot frames: {:?}",
         r.boots
     );
-    for f in &r.telemetry[k..] {
+    // The outputs stay off until the loop closes again, and it closes only
+    // after a fresh gyro calibration (100 still periods: ≥ 1 s after the
+    // boot), if the robot comes to rest within the run.
+    let again = r.telemetry[k..]
+        .iter()
+        .position(|f| f.frame.mode == Mode::Running);
+    eprintln!(
+        "sitl-nrf: hang on the {:?} plant: reset at {:.3} s, running again at {:?} s",
+        s.plant.kind,
+        first.t,
+        again.map(|j| r.telemetry[k + j].t)
+    );
+    let off_until = again.map_or(r.telemetry.len(), |j| k + j);
+    for f in &r.telemetry[k..off_until] {
         assert_eq!(
             (f.frame.servo_half_us, f.frame.motor_duty),
             (3000, 0),
             "t = {}",
             f.t
         );
+        assert_ne!(f.frame.mode, Mode::Running, "t = {}", f.t);
     }
-    let last = &r.telemetry.last().unwrap().frame;
-    assert_eq!(last.mode, Mode::Failsafe, "faults 0x{:04X}", last.faults);
+    match again {
+        Some(j) => {
+            let t = r.telemetry[k + j].t;
+            assert!(
+                t - first.t >= 1.0,
+                "running again {} s after the boot",
+                t - first.t
+            );
+            for f in &r.telemetry[k + j..] {
+                assert_eq!(f.frame.mode, Mode::Running, "t = {}", f.t);
+            }
+        }
+        None => {
+            let last = &r.telemetry.last().unwrap().frame;
+            assert_eq!(last.mode, Mode::Failsafe, "faults 0x{:04X}", last.faults);
+            assert_eq!(
+                last.faults & !faults::WATCHDOG_RESET,
+                faults::ESTIMATE_NOT_READY
+            );
+        }
+    }
+}
+
+/// `spherebot-sitl-nrf` writes, staged and renamed together into its
+/// folder, trajectory.csv, metrics.json, timing.json and telemetry.csv:
+/// every decoded frame in spherebot_sim::telemetry_csv's format (the AVR
+/// SITL's), from the idle frames of the calibration to the running ones.
+#[test]
+fn the_binary_writes_every_frame_to_telemetry_csv() {
+    let dir = std::env::temp_dir().join(format!("spherebot-sitl-nrf-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/switch-on-nano33ble.toml"),
+    )
+    .unwrap()
+    .replace("duration = 20.0", "duration = 0.3");
+    let scenario = dir.join("short.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_spherebot-sitl-nrf"))
+        .arg("--firmware")
+        .arg(elf())
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "trajectory.csv",
+        "metrics.json",
+        "timing.json",
+        "telemetry.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    for e in std::fs::read_dir(&out).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.contains(".partial-"), "{name} left");
+    }
+    let csv = std::fs::read_to_string(out.join("telemetry.csv")).unwrap();
+    let mut lines = csv.lines();
     assert_eq!(
-        last.faults & !faults::WATCHDOG_RESET,
-        faults::ESTIMATE_NOT_READY
+        lines.next().unwrap(),
+        spherebot_sim::telemetry_csv::HEADER.join(",")
     );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // The calibration's idle frames (~1.05 s) and the 0.3 s running.
+    assert!(rows.len() > 120, "{} rows", rows.len());
+    assert!(rows
+        .iter()
+        .all(|r| r.len() == spherebot_sim::telemetry_csv::HEADER.len()));
+    for w in rows.windows(2) {
+        let p = |r: &[&str]| r[1].parse::<u32>().unwrap();
+        assert_eq!(p(&w[1]), p(&w[0]) + 1, "a frame missing");
+    }
+    assert_eq!(rows[0][2], "Idle");
+    assert_eq!(rows.last().unwrap()[2], "Running");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

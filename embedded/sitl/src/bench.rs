@@ -16,11 +16,11 @@
 //! loop's RK4 step, the encoder edges toward the plant's angle; each
 //! sensor burst: the MPU6050's registers from the plant's truth
 //! (spherebot_sim::run::Probe). Two chains, by the scenario:
-//! - without `[hardware]`/`[estimation]` (the stand-in image): the
+//! - without `[hardware]`/`[estimation]` (the test image's stand-ins): the
 //!   stand-in actuator's torques then the scenario's actuator limits, the
 //!   encoder on x5, the `[sensor]` model's states through the stand-in
 //!   scaling;
-//! - with both (the `estimation` image): the servo's horn and the motor's
+//! - with both (the Nano image, the chain): the servo's horn and the motor's
 //!   duty ([`crate::actuators::Models`]) through the run loop's servo and
 //!   motor models of `[hardware]`, the encoder on the motor's angle α at
 //!   the motor's counts, and the raw words of `[estimation]`'s IMU model
@@ -40,8 +40,8 @@ use simavr_ffi as ffi;
 use spherebot_core::State;
 use spherebot_link::board::PERIOD_MS;
 use spherebot_link::{
-    faults, Command, Decoder, Message, Mode, Poll, Session, Setpoint, Telemetry, COMMAND_FRAME_MAX,
-    TELEMETRY_FRAME,
+    faults, Command, Decoder, Message, Mode, Poll, Session, Setpoint, Telemetry, Uplink,
+    COMMAND_FRAME_MAX, UPLINK_FRAME_MAX,
 };
 use spherebot_sim::imu::Imu;
 use spherebot_sim::log::{Divergence, Row};
@@ -241,7 +241,9 @@ struct World {
     safe: Option<bool>,
     safe_changes: Vec<(f64, bool)>,
     // serial
-    decoder: Decoder<Telemetry, TELEMETRY_FRAME>,
+    /// Everything the image sends (the chain image's boot and calibration
+    /// frames beside its telemetry).
+    decoder: Decoder<Uplink, UPLINK_FRAME_MAX>,
     telemetry: Vec<Received>,
     latest: Option<Telemetry>,
     outbox: VecDeque<u8>,
@@ -543,7 +545,10 @@ unsafe extern "C" fn on_uart(_: *mut ffi::avr_irq_t, value: u32, param: *mut c_v
     }
     w.last_byte = now;
     w.decoder.push(value as u8);
-    while let Some(frame) = w.decoder.next_message() {
+    while let Some(message) = w.decoder.next_message() {
+        let Uplink::Telemetry(frame) = message else {
+            continue;
+        };
         let cycle = w.now();
         let t = w.plant_time(cycle);
         let ms = w.clock_ms();
@@ -801,7 +806,7 @@ pub fn run_with_peer(
         }),
         _ => {
             return Err(
-                "the firmware's estimation image needs both [hardware] and [estimation] (the stand-in image neither)"
+                "the Nano image (the chain) needs both [hardware] and [estimation] (the test image neither)"
                     .into(),
             )
         }
@@ -916,7 +921,9 @@ pub fn run_with_peer(
         identity_reads: w.mpu.identity_reads,
         bursts: w.mpu.bursts,
         ram,
-        link_errors: w.decoder.stats().crc_errors + w.decoder.stats().dropped_bytes,
+        link_errors: w.decoder.stats().crc_errors
+            + w.decoder.stats().dropped_bytes
+            + w.decoder.stats().malformed,
         onboard: w.onboard.is_some(),
     })
 }
