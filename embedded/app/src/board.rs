@@ -12,6 +12,11 @@ pub struct BusError;
 pub trait Board {
     /// Which board this is (the boot frame's and the identity line's `board`).
     const ID: spherebot_link::boot::BoardId;
+    /// Whether the image sends the boot frame and the calibration report
+    /// beside its telemetry (`spherebot_link::boot`, `calibration`). A board
+    /// without the flash for them says false; the PC tools then warn that
+    /// the image's identity is unchecked.
+    const SENDS_REPORTS: bool = true;
     /// Writes `bytes` to the I²C device at 7-bit `address`.
     fn i2c_write(&mut self, address: u8, bytes: &[u8]) -> Result<(), BusError>;
     /// Writes `register` to the device at `address`, then reads `buf.len()`

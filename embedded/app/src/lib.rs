@@ -273,9 +273,18 @@ impl App {
         r.awake_us = self.awake_us;
         r.max_awake_us = self.max_awake_us;
         r.overruns = self.overruns;
-        // One write: the telemetry frame, and after a reset and once a
-        // second the boot frame behind it (both fit in the period at the
-        // link's rate: spherebot_link::boot).
+        if !B::SENDS_REPORTS {
+            let mut frame = [0u8; TELEMETRY_FRAME];
+            if let Ok(n) = r.encode(&mut frame) {
+                // A full buffer drops the frame whole; the PC sees the period gap.
+                let _ = board.write(&frame[..n]);
+            }
+            return;
+        }
+        // One write: the telemetry frame, and behind it after a reset and
+        // once a second the boot frame, or once the calibration report
+        // (either fits beside it in the period at the link's rate:
+        // spherebot_link::boot, calibration).
         if ready && self.calibration == CalibrationReport::Pending {
             self.calibration = CalibrationReport::Owed;
         }

@@ -21,6 +21,12 @@ impl<'a> Nano<'a> {
 
 impl Board for Nano<'_> {
     const ID: spherebot_link::boot::BoardId = spherebot_link::boot::BoardId::Nano;
+    /// The boot frame and the calibration report cost 1 710 B of flash
+    /// here (67 120 B against 65 410 B), more than the 126 B this image
+    /// (already twice the 328P's flash, docs/FIRMWARE.md) has left of the
+    /// 64 KiB it is linked for; linked for more, its `.data` would be
+    /// loaded from beyond what `lpm` reaches.
+    const SENDS_REPORTS: bool = false;
 
     fn i2c_write(&mut self, address: u8, bytes: &[u8]) -> Result<(), BusError> {
         // The application writes one register at a time (the MPU6050's

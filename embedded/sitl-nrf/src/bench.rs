@@ -58,6 +58,9 @@ const START_TIMEOUT: f64 = 3.0;
 pub struct Script {
     /// Plant times, s, over which the MPU6050 does not acknowledge.
     pub nack: Option<(f64, f64)>,
+    /// Plant times, s, over which the MPU6050's data registers keep the
+    /// last burst's words (a frozen sensor).
+    pub freeze: Option<(f64, f64)>,
     /// Plant time, s, from which the PC stops sending (the link is lost).
     pub silent_from: Option<f64>,
     /// Plant time, s, at which SetGain 255 is sent (a test-hang image hangs).
@@ -346,6 +349,8 @@ struct Board<'a> {
     rx_free_at: u64,
     hang_sent: bool,
     panic_sent: bool,
+    /// The MPU6050's words are held (Script::freeze).
+    frozen: bool,
     safe: Option<bool>,
     safe_changes: Vec<(f64, bool)>,
     debug: bool,
@@ -372,8 +377,9 @@ impl Board<'_> {
         if let Err(x) = self.uc.emu_start(pc | 1, 0, 0, 0) {
             return Err(format!("the image crashed at pc 0x{pc:08X}: {x:?}"));
         }
-        // A burst started: the MPU6050's words from the plant's truth now.
-        if std::mem::take(&mut self.uc.get_data_mut().p.burst_pending) {
+        // A burst started: the MPU6050's words from the plant's truth now
+        // (unless the sensor is frozen: the last words again).
+        if std::mem::take(&mut self.uc.get_data_mut().p.burst_pending) && !self.frozen {
             let s = probe.signals();
             let words = self.imu.read_ideal(s.specific_force, s.gyro);
             let at = self.uc.get_data().p.now;
@@ -503,6 +509,10 @@ impl Board<'_> {
             }
         }
         let silent = self.script.silent_from.is_some_and(|s| started && t >= s);
+        self.frozen = self
+            .script
+            .freeze
+            .is_some_and(|(a, b)| started && t >= a && t < b);
         self.uc.get_data_mut().p.mpu.present = !self
             .script
             .nack
@@ -652,6 +662,7 @@ pub fn run(elf: &std::path::Path, scenario: &Scenario, script: &Script) -> Resul
         rx_free_at: 0,
         hang_sent: false,
         panic_sent: false,
+        frozen: false,
         safe: None,
         safe_changes: Vec::new(),
         debug: std::env::var_os("SITL_NRF_DEBUG").is_some(),

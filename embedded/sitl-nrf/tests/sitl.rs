@@ -282,6 +282,39 @@ fn imu_nack_fails_safe_and_recovers_on_either_plant() {
     }
 }
 
+/// The MPU6050's words held from 0.5 s to 0.7 s (a frozen sensor): five
+/// identical bursts (50 ms) are a fault, the outputs go off with
+/// IMU_FROZEN and come back when the words change; on either plant.
+#[test]
+fn a_frozen_imu_fails_safe_and_recovers_on_either_plant() {
+    for s in &both_plants(2.0) {
+        let script = Script {
+            freeze: Some((0.5, 0.7)),
+            ..Script::default()
+        };
+        let r = run(&elf(), s, &script).unwrap();
+        let during: Vec<_> = r
+            .telemetry
+            .iter()
+            .filter(|f| f.t > 0.57 && f.t < 0.69)
+            .collect();
+        assert!(!during.is_empty());
+        for f in during {
+            assert!(f.frame.faults & faults::IMU_FROZEN != 0, "t = {}", f.t);
+            assert_eq!(f.frame.mode, Mode::Failsafe, "t = {}", f.t);
+            assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
+        }
+        // Before: no false alarm from a live sensor's words.
+        assert!(r
+            .telemetry
+            .iter()
+            .filter(|f| f.t > 0.0 && f.t < 0.5)
+            .all(|f| f.frame.faults & faults::IMU_FROZEN == 0));
+        let last = &r.telemetry.last().unwrap().frame;
+        assert_eq!(last.mode, Mode::Running, "faults 0x{:04X}", last.faults);
+    }
+}
+
 fn nack_fails_safe_and_recovers(s: &Scenario) {
     let script = Script {
         nack: Some((0.5, 0.7)),
