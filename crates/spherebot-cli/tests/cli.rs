@@ -369,5 +369,5 @@ fn presets_lists_every_gain() {
     assert!(line("lambda1").contains("λ1"));
     assert!(line("k2 ")
         .split_whitespace()
-        .eq(["k2", "k2", "0.35", "5", "3.982"]));
+        .eq(["k2", "k2", "0.35", "5", "5.09116"]));
 }

@@ -626,20 +626,35 @@ impl GainSet<f64> {
     };
 
     /// The robust preset: [`GainSet::CORRECTED`](GainSet#associatedconstant.CORRECTED)
-    /// with the two-component UE, boundary layers φx, φy and the gains that
-    /// `spherebot tune` found on `scenarios/robustness.toml` (docs/ROBUSTNESS.md:
-    /// how, and the held-out validation).
+    /// with the two-component UE, boundary layers φx, φy and gains found by
+    /// `spherebot tune` for the whole on-board chain from switch-on
+    /// (docs/ROBUSTNESS.md, "How the robust preset was found": the commands,
+    /// the front of the sets measured and the held-out checks).
+    ///
+    /// k1 = 4.084 and n2 = 46.04 are the first tuning's, on the ideal chain
+    /// (`scenarios/robustness.toml`). The others are the winner of `spherebot
+    /// tune --scenario scenarios/robustness-chain.toml` (p90 of the bounds
+    /// ratio, 60 robots of seed 11, validated on seed 12: c1, k2, c3, k3,
+    /// k4, λ3, φy as found), then two gains set by hand: φx = 0.5 (the
+    /// winner's 0.1226 chatters past the corrected preset's TV of τx) and
+    /// λ1 = 2 (the winner's 3.12 makes NNSMC, which shares these Σ_X gains,
+    /// diverge on section 4). It goes with the start-up's default
+    /// `lean_rate` of 0.175 rad/s ([`crate::startup`]), at which the servo
+    /// delivers τx within 5 % of Ξx from switch-on.
     pub const ROBUST: Self = {
         let mut g = Self::CORRECTED;
         g.two_component_ue = true;
+        g.balance.lambda_shell = 2.0;
+        g.balance.c_shell = 0.81504;
         g.balance.k_switch = 4.084;
-        g.balance.k_linear = 3.982;
-        g.velocity.k_switch = 8.584;
-        g.velocity.k_linear = 2.848;
-        g.velocity.c_shell = 1.048;
+        g.balance.k_linear = 5.09116;
+        g.balance.boundary_layer = 0.5;
+        g.velocity.c_shell = 0.748419;
+        g.velocity.lambda_shell = 1.19185;
+        g.velocity.k_switch = 7.70691;
+        g.velocity.k_linear = 1.50381;
+        g.velocity.boundary_layer = 0.367688;
         g.velocity_estimator.forgetting = 46.04;
-        g.balance.boundary_layer = 0.2797;
-        g.velocity.boundary_layer = 0.2;
         g
     };
 
@@ -732,14 +747,17 @@ mod tests {
         assert!(!c.two_component_ue && r.two_component_ue);
         assert_eq!(c.balance.boundary_layer, 0.0);
         for (name, value) in [
+            ("lambda1", 2.0),
+            ("c1", 0.81504),
             ("k1", 4.084),
-            ("k2", 3.982),
-            ("k3", 8.584),
-            ("k4", 2.848),
-            ("c3", 1.048),
+            ("k2", 5.09116),
+            ("phi_x", 0.5),
+            ("c3", 0.748419),
+            ("lambda3", 1.19185),
+            ("k3", 7.70691),
+            ("k4", 1.50381),
             ("n2", 46.04),
-            ("phi_x", 0.2797),
-            ("phi_y", 0.2),
+            ("phi_y", 0.367688),
             ("two_component_ue", 1.0),
         ] {
             c.set(name, value).unwrap();

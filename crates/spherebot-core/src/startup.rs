@@ -14,8 +14,13 @@
 //! 3. **Running**: both reached; the commanded setpoint is passed through
 //!    (a later change is the controller's own bumpless change).
 //!
-//! The defaults (0.25 rad/s, 0.25 rad/s²) bring section 4's robot from its
-//! switch-on lean of 30° to x1d = 0 in 2.1 s and to θ̇d = 0.5 rad/s in 2 s.
+//! The defaults (0.182 rad/s, 0.25 rad/s²) bring section 4's robot from its
+//! switch-on lean to x1d = 0 within 3 s and to θ̇d = 0.5 rad/s in 2 s: the
+//! lean is 30° (0.5236 rad, 2.88 s) with an ideal servo and 0.5416 rad
+//! (2.98 s) with the 35 kg·cm servo of docs/HARDWARE.md, whose loop needs a
+//! deflection to hold Ξx. A faster lean ramp asks that servo for more than
+//! it delivers: at 0.182 rad/s it delivers τx within 5 % of Ξx from
+//! switch-on with the robust preset (docs/ROBUSTNESS.md).
 //! Cost per period: two comparisons and two clamps.
 
 use crate::controller::Setpoint;
@@ -35,7 +40,7 @@ pub struct StartupConfig<F> {
 impl<F: Real> Default for StartupConfig<F> {
     fn default() -> Self {
         Self {
-            lean_rate: F::of(0.25),
+            lean_rate: F::of(0.182),
             acceleration: F::of(0.25),
         }
     }
@@ -198,15 +203,16 @@ mod tests {
         let mut last = first;
         while s.phase() == Phase::Ramping {
             let sp = s.update(true, &x, &commanded).unwrap();
-            assert!((sp.lean - last.lean).abs() <= 0.25 * T + 1e-15);
+            assert!((sp.lean - last.lean).abs() <= 0.182 * T + 1e-15);
             assert!((sp.velocity - last.velocity).abs() <= 0.25 * T + 1e-15);
             last = sp;
             k += 1;
             assert!(k < 1000);
         }
-        // The lean's 0.54 rad at 2.5 mrad per period is the longer: 216
-        // periods (one more when the sums' rounding leaves a last ulp-sized step).
-        assert!((216..=217).contains(&k), "{k}");
+        // The lean's 0.54 rad at 1.82 mrad per period is the longer:
+        // ceil(0.54/0.00182) = 297 periods (one more when the sums' rounding
+        // leaves a last ulp-sized step).
+        assert!((297..=298).contains(&k), "{k}");
         assert!(k as f64 * T <= 3.0);
         assert_eq!(last, commanded);
         let later = Setpoint {

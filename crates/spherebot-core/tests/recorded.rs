@@ -24,15 +24,19 @@ include!("../../../embedded/avr-bench/src/lqi_gains.rs");
 
 /// |τ_f32 − τ_f64| bound, N·m (see the module comment).
 const TORQUE_TOLERANCE: f64 = 1e-5;
-/// The same bound for the two-component UE (the robust preset), N·m. Its
-/// f32 rounding errors do not stay put as the scalar UE's do: they grow over
-/// the samples, to 2.4e-5 N·m by the 64th (with the scalar UE and the same
-/// gains and boundary layers: 9.2e-7), and a transcendental one ulp off
-/// moves them as much (the `libm` crate's sinf against the platform's:
-/// 3.3e-5). Its own unit test finds f32 against f64 to 3e-5 too
-/// (docs/ESTIMATOR.md).
+/// The bound for the two-component UE (the robust preset), N·m. Its f32
+/// rounding errors do not contract as the scalar UE's do: they accumulate
+/// over the samples (6.3e-5 N·m by the 64th with the robust preset, 2.4e-5
+/// with its previous gains, 9.2e-7 with the scalar UE and the same gains),
+/// and a transcendental one ulp off moves them as much (docs/EMBEDDED.md).
+/// The worst case of that accumulation: one rounding of relative size
+/// u = 2⁻²⁴ per sample on each of the four entries of the UE's 2×2
+/// regression, each of the size of the gravity moment d = mp·g·l, added up
+/// over the 64 samples without contraction: 4 · 64 · u · d = 1.13e-4 N·m.
+/// (Rounding the inputs alone moves the f64 torques by 3.6e-7: what grows is
+/// the estimator's own arithmetic.)
 #[cfg(feature = "two-component-ue")]
-const TWO_COMPONENT_TOLERANCE: f64 = 5e-5;
+const TWO_COMPONENT_TOLERANCE: f64 = 4.0 * 64.0 * f32::EPSILON as f64 / 2.0 * 8.0 * 9.81 * 0.094;
 
 fn replay<F: Real>(mut ctrl: impl Controller<F>) -> Vec<Output<F>> {
     RECORDED
@@ -99,6 +103,8 @@ fn compare_within(name: &str, single: &[Output<f32>], double: &[Output<f64>], to
 
 #[test]
 fn recorded_period_and_length_match_the_firmware_budget() {
+    #[cfg(feature = "two-component-ue")]
+    assert!((TWO_COMPONENT_TOLERANCE - 1.13e-4).abs() < 1e-6);
     assert_eq!(RECORDED_LEN, 64);
     assert_eq!(RECORDED_PERIOD, 5e-3);
     // Consecutive samples, one period apart, from t = 0.

@@ -26,7 +26,7 @@ fn servo_and_motor(from_rest: bool) -> Scenario {
     if !from_rest {
         text = text
             .replace("rest = true", "x1 = 0.0\nx3 = 0.525\nx6 = 0.5\nx7 = 0.078")
-            .replace("[startup]\nlean_rate = 0.25\nacceleration = 0.25\n", "");
+            .replace("[startup]\nlean_rate = 0.182\nacceleration = 0.25\n", "");
     }
     Scenario::from_toml_str(&text).unwrap()
 }
