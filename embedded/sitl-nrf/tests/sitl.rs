@@ -126,8 +126,12 @@ fn runs_the_chain_from_switch_on_within_the_speed_bound() {
 }
 
 /// The image against the host runner on the same scenario (the same
-/// chain in f32 on the host's clock): iae_x1 within 10 %, x1(20) and
-/// max |e6| after 6 s within 10 %.
+/// chain in f32 on the host's clock): iae_x1 and max |e6| after 6 s within
+/// 10 %; x1(20), a point of the tail decaying from the 13–14 s friction
+/// ramp onto the accelerometer's bias floor (a few mrad), within 10 % or a
+/// tenth of section 4's 5e-3 rad bound, whichever is larger, so that the
+/// image and the host agree on the bound wherever they are not within a
+/// tenth of it.
 #[test]
 fn agrees_with_the_host_runner() {
     let host = run_scenario::<f32>(&scenario(), &mut NoRows)
@@ -141,7 +145,12 @@ fn agrees_with_the_host_runner() {
         );
     };
     close("iae_x1", fw.iae_x1, host.iae_x1);
-    close("x1_final", fw.x1_final, host.x1_final);
+    assert!(
+        (fw.x1_final - host.x1_final).abs() <= (0.1 * host.x1_final.abs()).max(0.1 * 5e-3),
+        "x1_final: image {}, host {}",
+        fw.x1_final,
+        host.x1_final
+    );
     close(
         "max_abs_e6_after_6s",
         fw.max_abs_e6_after_6s.unwrap(),
