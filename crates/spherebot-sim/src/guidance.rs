@@ -59,7 +59,7 @@ pub struct GuidanceSpec {
 
 impl GuidanceSpec {
     /// For `speed` on `path`: the poles at −0.2 rad/s (what the 3D plant
-    /// through the robust lean loop with c1 = 4 follows, docs/GUIDANCE.md),
+    /// through the robust preset's lean loop follows, docs/GUIDANCE.md),
     /// otherwise the defaults of [`GuidanceConfig::new`].
     pub fn new(speed: f64, path: PathShape) -> Self {
         let c = GuidanceConfig::new(speed, 0.175, 0.01);
