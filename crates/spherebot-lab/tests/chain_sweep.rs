@@ -13,10 +13,12 @@ use std::sync::atomic::AtomicBool;
 
 /// Every robot survives the start and the first friction ramp and keeps
 /// section 4's speed bound (max |x6 − θ̇d| ≤ 0.5 rad/s after 6 s; measured
-/// 0.26–0.46 in these six, up to 0.60 while the estimator lagged the
+/// 0.17–0.32 in these six with the robust preset as retuned, 0.26–0.46
+/// with the first one, up to 0.60 while the estimator lagged the
 /// servo inverse's predicted β by 30 ms); the estimator's errors stay
-/// bounded from switch-on: p95 of x6 below 0.1 rad/s, of x3 below 0.035
-/// rad (measured 0.012–0.030: without the lag x3 follows the nominal
+/// bounded from switch-on: p95 of x6 below 0.1 rad/s (measured
+/// 0.030–0.045), of x3 below 0.035 rad (measured 0.008–0.017; with the
+/// first preset 0.012–0.030: without the lag x3 follows the nominal
 /// model's prediction of the pendulum, 6.9e-3–1.33e-2 with it, but the loop
 /// keeps 78 % of 60 robots within the bounds instead of 2 %,
 /// docs/HARDWARE.md).
@@ -41,7 +43,7 @@ fn robots_off_the_model_balance_through_the_chain_from_switch_on() {
 }
 
 /// The same six robots on the 3D plant, 10 s: each keeps the shaft tilt
-/// within 0.1 rad after 6 s (measured 0.016–0.033; the whole chain's 60-robot figure, 59 of 60,
+/// within 0.1 rad after 6 s (measured 0.005–0.029; the whole chain's 60-robot figure, 60 of 60,
 /// is docs/HARDWARE.md's). Predicting the balance channel with its model
 /// accelerations lost most of them (7 of 60).
 #[test]
