@@ -17,6 +17,8 @@ use cortex_m_rt::entry;
 use nrf52840_hal::clocks::Clocks;
 use nrf52840_hal::gpio::{p0, p1, Level};
 use nrf52840_hal::pac;
+use nrf52840_hal::ppi;
+use nrf52840_hal::qdec::{self, Qdec, SamplePeriod};
 use nrf52840_hal::twim::{self, Twim};
 use nrf52840_hal::wdt::{count, Watchdog};
 use spherebot_app::App;
@@ -41,8 +43,8 @@ pub static SPHEREBOT_IDENTITY: [u8; spherebot_app::identity::LEN] =
 static mut DMA: Dma = Dma {
     rx: [0; RX_RING],
     tx: [0; TX_BUFFER],
-    servo: [0x8000],
-    motor: [0x8000],
+    servo: [board::FALLING_EDGE],
+    motor: [board::FALLING_EDGE],
 };
 
 /// Called while the loop waits for its tick: a simulation skips its time
@@ -89,7 +91,11 @@ fn main() -> ! {
     let p = pac::Peripherals::take().unwrap();
     // The reset's cause (DOG: the watchdog), cleared for the next one.
     let by_watchdog = p.POWER.resetreas.read().dog().is_detected();
-    p.POWER.resetreas.write(|w| unsafe { w.bits(0xFFFF_FFFF) });
+    p.POWER.resetreas.write(|w| {
+        w.resetpin().detected().dog().detected().sreq().detected();
+        w.lockup().detected().off().detected().lpcomp().detected();
+        w.dif().detected().nfc().detected().vbus().detected()
+    });
     let _clocks = Clocks::new(p.CLOCK).enable_ext_hfosc().start_lfclk();
     let mut watchdog = match Watchdog::try_new(p.WDT) {
         Ok(mut w) => {
@@ -121,14 +127,30 @@ fn main() -> ! {
     // The UART's pins: TX driven high (idle), RX an input.
     let _tx = port1.p1_03.into_push_pull_output(Level::High);
     let _rx = port1.p1_10.into_floating_input();
-    let _enc = (
-        port1.p1_11.into_pullup_input(),
-        port1.p1_12.into_pullup_input(),
+    // The encoder on QDEC (D2, D3), sampled every 128 µs.
+    let qdec = Qdec::new(
+        p.QDEC,
+        qdec::Pins {
+            a: port1.p1_11.into_pullup_input().degrade(),
+            b: port1.p1_12.into_pullup_input().degrade(),
+            led: None,
+        },
+        SamplePeriod::_128us,
     );
     // SAFETY: the only reference to DMA outside the panic handler.
     let dma = unsafe { &mut *core::ptr::addr_of_mut!(DMA) };
     let mut board = Nano33Ble::new(
-        twim, p.QDEC, p.PWM0, p.PWM1, p.UARTE0, p.TIMER0, p.TIMER1, &p.PPI, motor_dir, led, awake,
+        twim,
+        qdec,
+        p.PWM0,
+        p.PWM1,
+        p.UARTE0,
+        p.TIMER0,
+        p.TIMER1,
+        ppi::Parts::new(p.PPI).ppi0,
+        motor_dir,
+        led,
+        awake,
         dma,
     );
     let mut app = App::new(by_watchdog);

@@ -14,7 +14,8 @@ pub struct PinUse {
     pub use_: &'static str,
 }
 
-/// The whole map (main.rs takes D12, D13, A4, A5 as typed HAL pins).
+/// The whole map (main.rs takes D2, D3, D8, D12, D13, A4, A5 as typed HAL
+/// pins; the board layer routes the rest by PSEL).
 #[allow(dead_code)]
 pub const PIN_MAP: [PinUse; 11] = [
     PinUse {
@@ -79,11 +80,7 @@ pub const PIN_MAP: [PinUse; 11] = [
 pub const UART_RX: (u8, u8) = (1, 10);
 /// Serial TX.
 pub const UART_TX: (u8, u8) = (1, 3);
-/// Encoder A.
-pub const ENCODER_A: (u8, u8) = (1, 11);
-/// Encoder B.
-pub const ENCODER_B: (u8, u8) = (1, 12);
-/// Motor direction.
+/// Motor direction (a HAL pin; the panic handler clears it by name).
 pub const MOTOR_DIR: (u8, u8) = (0, 21);
 /// Servo signal.
 pub const SERVO: (u8, u8) = (0, 27);
