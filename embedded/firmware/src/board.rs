@@ -3,7 +3,7 @@
 //! rings, the 1 kHz tick and the run LED as the application's
 //! [`Board`](spherebot_app::Board).
 
-use crate::{motor, pin, pins, servo, tick, twi, usart};
+use crate::{motor, run_led, servo, tick, twi, usart};
 use avr_device::atmega328p::Peripherals;
 use spherebot_app::{Board, BusError};
 
@@ -66,6 +66,6 @@ impl Board for Nano<'_> {
     }
 
     fn run_led(&mut self, on: bool) {
-        pin(self.dp, pins::RUN_LED, on);
+        run_led(self.dp, on);
     }
 }

@@ -1,7 +1,7 @@
 //! The quadrature encoder on INT0 (A, D2) and INT1 (B, D3): both edges of
 //! both channels counted (×4 decoding) in the interrupts.
 
-use crate::pins::{ENCODER_A, ENCODER_B};
+use crate::pins::{encoder_a, encoder_b};
 use avr_device::atmega328p::{EXINT, PORTD};
 use avr_device::interrupt::{self, Mutex};
 use core::cell::Cell;
@@ -10,21 +10,25 @@ static COUNT: Mutex<Cell<i32>> = Mutex::new(Cell::new(0));
 
 /// Enables both interrupts on any edge, inputs with pull-ups.
 pub fn init(exint: &EXINT, portd: &PORTD) {
-    // SAFETY (all writes): datasheet §13.2: ISC00 and ISC10 = any change.
-    portd
-        .portd()
-        .modify(|r, w| unsafe { w.bits(r.bits() | ENCODER_A | ENCODER_B) });
-    exint.eicra().write(|w| unsafe { w.bits(0b0101) });
-    exint.eifr().write(|w| unsafe { w.bits(0b11) });
-    exint.eimsk().write(|w| unsafe { w.bits(0b11) });
+    portd.portd().modify(|_, w| {
+        encoder_a!(w).set_bit();
+        encoder_b!(w).set_bit()
+    });
+    // ISCn = 0b01: any logical change (datasheet §13.2.1).
+    exint
+        .eicra()
+        .write(|w| w.isc0().val_0x01().isc1().val_0x01());
+    // INTF1:0 written 1: flags an earlier edge left are cleared.
+    exint.eifr().write(|w| w.intf().set(0b11));
+    exint.eimsk().write(|w| w.int0().set_bit().int1().set_bit());
 }
 
 /// The pins A and B now.
 #[inline(always)]
 fn levels() -> (bool, bool) {
     // SAFETY: reading the port input register has no side effect.
-    let pind = unsafe { (*PORTD::ptr()).pind().read().bits() };
-    (pind & ENCODER_A != 0, pind & ENCODER_B != 0)
+    let pind = unsafe { (*PORTD::ptr()).pind().read() };
+    (encoder_a!(pind).bit_is_set(), encoder_b!(pind).bit_is_set())
 }
 
 // A changed: forward when A and B now differ (A leads B).

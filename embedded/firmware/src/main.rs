@@ -117,16 +117,14 @@ fn paint_free_ram(dp: &Peripherals) {
     }
 }
 
-/// Sets or clears PORTB bits `mask` (outputs of their own).
-fn pin(dp: &Peripherals, mask: u8, on: bool) {
-    // SAFETY: only the bits of `mask` change.
-    dp.PORTB.portb().modify(|r, w| unsafe {
-        w.bits(if on {
-            r.bits() | mask
-        } else {
-            r.bits() & !mask
-        })
-    });
+/// The timing probe (D12): high while the loop is awake.
+fn awake(dp: &Peripherals, on: bool) {
+    dp.PORTB.portb().modify(|_, w| pins::awake!(w).bit(on));
+}
+
+/// The run LED (D13): on while the loop is closed.
+fn run_led(dp: &Peripherals, on: bool) {
+    dp.PORTB.portb().modify(|_, w| pins::run_led!(w).bit(on));
 }
 
 #[avr_device::entry]
@@ -141,14 +139,16 @@ fn main() -> ! {
     paint_free_ram(&dp);
     servo::init(&dp.TC1, &dp.PORTB);
     motor::init(&dp.TC2, &dp.PORTB);
-    // SAFETY: PB4, PB5 outputs; PC4/PC5 pull-ups; idle sleep mode enabled (SE).
-    dp.PORTB
-        .ddrb()
-        .modify(|r, w| unsafe { w.bits(r.bits() | pins::AWAKE | pins::RUN_LED) });
-    dp.PORTC
-        .portc()
-        .modify(|r, w| unsafe { w.bits(r.bits() | pins::TWI_PINS) });
-    dp.CPU.smcr().write(|w| unsafe { w.bits(1) });
+    dp.PORTB.ddrb().modify(|_, w| {
+        pins::awake!(w).set_bit();
+        pins::run_led!(w).set_bit()
+    });
+    dp.PORTC.portc().modify(|_, w| {
+        pins::sda!(w).set_bit();
+        pins::scl!(w).set_bit()
+    });
+    // Sleep enabled, idle mode (the timers and the USART keep running).
+    dp.CPU.smcr().write(|w| w.sm().idle().se().set_bit());
     twi::init(&dp.TWI);
     usart::init(&dp.USART0);
     encoder::init(&dp.EXINT, &dp.PORTD);
@@ -178,7 +178,7 @@ fn run(dp: &Peripherals, app: &mut spherebot_app::App) -> ! {
     let mut next = tick::millis().wrapping_add(u32::from(PERIOD_MS));
     loop {
         tick::sleep_until(next, || app.poll(&mut board));
-        pin(dp, pins::AWAKE, true);
+        awake(dp, true);
         app.period(&mut board);
         // An overrun when the next period's tick has already passed.
         next = next.wrapping_add(u32::from(PERIOD_MS));
@@ -189,6 +189,6 @@ fn run(dp: &Peripherals, app: &mut spherebot_app::App) -> ! {
         }
         app.end_period(&mut board, overran);
         watchdog::feed();
-        pin(dp, pins::AWAKE, false);
+        awake(dp, false);
     }
 }

@@ -1,34 +1,30 @@
 //! The velocity-pendulum motor: PWM on Timer2, OC2A (D11), fast PWM at
 //! clk/8 (7.8 kHz), and the direction on D8.
 
-use crate::pins::{MOTOR_DIR, MOTOR_PWM};
+use crate::pins::{motor_dir, motor_pwm};
 use avr_device::atmega328p::{PORTB, TC2};
 use spherebot_link::board::MOTOR_DUTY_MAX;
-
-/// TCCR2A: fast PWM (WGM21, WGM20).
-const FAST_PWM: u8 = 0b11;
-/// TCCR2A: COM2A1, OC2A non-inverting.
-const COM2A1: u8 = 1 << 7;
 
 /// Starts the timer with the output disconnected (motor off).
 pub fn init(tc2: &TC2, portb: &PORTB) {
     off(tc2, portb);
-    // SAFETY (all writes): datasheet §18.11 values.
-    tc2.tccr2b().write(|w| unsafe { w.bits(0b010) }); // clk/8
-    portb
-        .ddrb()
-        .modify(|r, w| unsafe { w.bits(r.bits() | MOTOR_DIR | MOTOR_PWM) });
+    tc2.tccr2b().write(|w| w.cs2().prescale_8());
+    portb.ddrb().modify(|_, w| {
+        motor_dir!(w).set_bit();
+        motor_pwm!(w).set_bit()
+    });
 }
 
 /// Motor off: OC2A disconnected and low (fast PWM with OCR2A = 0 still
 /// gives a one-count pulse), direction low.
 pub fn off(tc2: &TC2, portb: &PORTB) {
-    // SAFETY: documented register values.
-    tc2.tccr2a().write(|w| unsafe { w.bits(FAST_PWM) });
-    tc2.ocr2a().write(|w| unsafe { w.bits(0) });
-    portb
-        .portb()
-        .modify(|r, w| unsafe { w.bits(r.bits() & !(MOTOR_DIR | MOTOR_PWM)) });
+    tc2.tccr2a()
+        .write(|w| w.wgm2().pwm_fast().com2a().disconnected());
+    tc2.ocr2a().write(|w| w.set(0));
+    portb.portb().modify(|_, w| {
+        motor_dir!(w).clear_bit();
+        motor_pwm!(w).clear_bit()
+    });
 }
 
 /// Drives the motor at `duty` (−255..255, clamped; the sign is the
@@ -40,16 +36,10 @@ pub fn set_duty(tc2: &TC2, portb: &PORTB, duty: i16) -> i16 {
         return 0;
     }
     let forward = duty > 0;
-    // SAFETY: documented register values.
-    portb.portb().modify(|r, w| unsafe {
-        w.bits(if forward {
-            r.bits() | MOTOR_DIR
-        } else {
-            r.bits() & !MOTOR_DIR
-        })
-    });
-    tc2.ocr2a()
-        .write(|w| unsafe { w.bits(duty.unsigned_abs() as u8) });
-    tc2.tccr2a().write(|w| unsafe { w.bits(FAST_PWM | COM2A1) });
+    portb.portb().modify(|_, w| motor_dir!(w).bit(forward));
+    tc2.ocr2a().write(|w| w.set(duty.unsigned_abs() as u8));
+    // OC2A non-inverting: high from BOTTOM to the compare match.
+    tc2.tccr2a()
+        .write(|w| w.wgm2().pwm_fast().com2a().match_clear());
     duty
 }

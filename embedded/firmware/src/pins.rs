@@ -1,5 +1,5 @@
 //! The pin map: every pin the firmware uses, in one table (docs/FIRMWARE.md
-//! has the wiring). The drivers take their bits from here.
+//! has the wiring). The drivers take their register fields from here.
 
 /// One pin's use (read by the documentation, not by the code).
 #[allow(dead_code)]
@@ -72,19 +72,61 @@ pub const PIN_MAP: [PinUse; 11] = [
     },
 ];
 
-/// PORTD bit of encoder A (INT0).
-pub const ENCODER_A: u8 = 1 << 2;
-/// PORTD bit of encoder B (INT1).
-pub const ENCODER_B: u8 = 1 << 3;
-/// PORTB bit of the motor direction.
-pub const MOTOR_DIR: u8 = 1 << 0;
-/// PORTB bit of the servo output (OC1A).
-pub const SERVO: u8 = 1 << 1;
-/// PORTB bit of the motor PWM output (OC2A).
-pub const MOTOR_PWM: u8 = 1 << 3;
-/// PORTB bit of the timing probe (high while awake).
-pub const AWAKE: u8 = 1 << 4;
-/// PORTB bit of the run LED (on while running).
-pub const RUN_LED: u8 = 1 << 5;
-/// PORTC bits of SDA and SCL (internal pull-ups on; the MPU6050 board has its own).
-pub const TWI_PINS: u8 = (1 << 4) | (1 << 5);
+// Each pin as its field of the port's registers (PORTx, DDRx, PINx share
+// the bit names): `pins::servo!(w).set_bit()` on DDRB's writer.
+
+/// Encoder A: PD2 (INT0).
+macro_rules! encoder_a {
+    ($r:expr) => {
+        $r.pd2()
+    };
+}
+/// Encoder B: PD3 (INT1).
+macro_rules! encoder_b {
+    ($r:expr) => {
+        $r.pd3()
+    };
+}
+/// The motor direction: PB0.
+macro_rules! motor_dir {
+    ($r:expr) => {
+        $r.pb0()
+    };
+}
+/// The servo output: PB1 (OC1A).
+macro_rules! servo {
+    ($r:expr) => {
+        $r.pb1()
+    };
+}
+/// The motor PWM output: PB3 (OC2A).
+macro_rules! motor_pwm {
+    ($r:expr) => {
+        $r.pb3()
+    };
+}
+/// The timing probe (high while awake): PB4.
+macro_rules! awake {
+    ($r:expr) => {
+        $r.pb4()
+    };
+}
+/// The run LED (on while running): PB5.
+macro_rules! run_led {
+    ($r:expr) => {
+        $r.pb5()
+    };
+}
+/// SDA: PC4 (internal pull-up on; the MPU6050 board has its own).
+macro_rules! sda {
+    ($r:expr) => {
+        $r.pc4()
+    };
+}
+/// SCL: PC5 (internal pull-up on).
+macro_rules! scl {
+    ($r:expr) => {
+        $r.pc5()
+    };
+}
+pub(crate) use {awake, encoder_a, encoder_b, motor_dir, motor_pwm, run_led, scl, sda, servo};

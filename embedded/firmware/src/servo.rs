@@ -7,23 +7,23 @@ use spherebot_link::board::{SERVO_NEUTRAL_US, SERVO_RANGE_US};
 /// Starts the PWM at the neutral pulse.
 pub fn init(tc1: &TC1, portb: &PORTB) {
     neutral(tc1);
-    // SAFETY (all writes): datasheet §16.11: COM1A1, WGM13:0 = 1110, CS11.
-    tc1.icr1().write(|w| unsafe { w.bits(39_999) });
+    // 40 000 counts of 0.5 µs (clk/8): 20 ms.
+    tc1.icr1().write(|w| w.set(39_999));
+    // Mode 14 (fast PWM, TOP = ICR1): WGM13:12 = 0b11 in TCCR1B, WGM11:10 =
+    // 0b10 in TCCR1A (datasheet §16.11); OC1A non-inverting.
     tc1.tccr1a()
-        .write(|w| unsafe { w.bits((1 << 7) | (1 << 1)) });
+        .write(|w| w.com1a().match_clear().wgm1().set(0b10));
     tc1.tccr1b()
-        .write(|w| unsafe { w.bits((1 << 4) | (1 << 3) | (1 << 1)) });
-    portb
-        .ddrb()
-        .modify(|r, w| unsafe { w.bits(r.bits() | crate::pins::SERVO) });
+        .write(|w| w.wgm1().set(0b11).cs1().prescale_8());
+    portb.ddrb().modify(|_, w| crate::pins::servo!(w).set_bit());
 }
 
 /// Sets the pulse width in 0.5 µs steps, clamped to the servo's range;
 /// returns what was set.
 pub fn set_half_us(tc1: &TC1, half_us: u16) -> u16 {
     let half_us = half_us.clamp(2 * SERVO_RANGE_US.0, 2 * SERVO_RANGE_US.1);
-    // SAFETY: any OCR1A below ICR1 is a valid compare value.
-    tc1.ocr1a().write(|w| unsafe { w.bits(half_us) });
+    // Below ICR1 (the range's top is 2 500 µs): a pulse within the frame.
+    tc1.ocr1a().write(|w| w.set(half_us));
     half_us
 }
 

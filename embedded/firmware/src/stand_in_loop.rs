@@ -6,7 +6,7 @@
 //! (docs/FIRMWARE.md); it cannot balance a real robot.
 
 use crate::{
-    control, encoder, inbox, motor, mpu6050, pin, pins, servo, stand_in, supervisor, tick,
+    awake, control, encoder, inbox, motor, mpu6050, run_led, servo, stand_in, supervisor, tick,
 };
 use crate::{outputs_off, usart, watchdog, FROZEN_PERIODS};
 use avr_device::atmega328p::Peripherals;
@@ -63,7 +63,7 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
     loop {
         tick::sleep_until(next, || inbox.drain(&mut supervisor, controller));
         let t0 = tick::micros(&dp.TC0);
-        pin(dp, pins::AWAKE, true);
+        awake(dp, true);
         let mut seen = if overrun { faults::OVERRUN } else { 0 };
 
         // Commands first, so that a Start or a gain takes effect at this
@@ -131,7 +131,7 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
         let (mut mode, mut bits, entering) = supervisor.period(seen);
         // The LED before the update: the simulation takes its edge as the
         // loop's t = 0 (this period's sensor burst).
-        pin(dp, pins::RUN_LED, mode == Mode::Running);
+        run_led(dp, mode == Mode::Running);
         if entering {
             // A fresh controller each time the loop closes: its estimates
             // are stale after a stop or a fault; its position reference
@@ -152,7 +152,7 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
                 mode = supervisor.held();
             }
         }
-        pin(dp, pins::RUN_LED, mode == Mode::Running);
+        run_led(dp, mode == Mode::Running);
         if mode == Mode::Running {
             let (half_us, duty) = (
                 stand_in::servo_half_us(report.torque[0]),
@@ -209,6 +209,6 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
         }
         period = period.wrapping_add(1);
         watchdog::feed();
-        pin(dp, pins::AWAKE, false);
+        awake(dp, false);
     }
 }

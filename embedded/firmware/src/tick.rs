@@ -9,12 +9,12 @@ static MILLIS: Mutex<Cell<u32>> = Mutex::new(Cell::new(0));
 
 /// Starts the tick.
 pub fn init(tc0: &TC0) {
-    // SAFETY (all writes): documented register values of the datasheet, §15.9.
-    tc0.tccr0a().write(|w| unsafe { w.bits(1 << 1) }); // WGM01: CTC
-    tc0.ocr0a().write(|w| unsafe { w.bits(249) });
-    tc0.tcnt0().write(|w| unsafe { w.bits(0) });
-    tc0.tccr0b().write(|w| unsafe { w.bits(0b011) }); // clk/64: 4 µs per count
-    tc0.timsk0().write(|w| unsafe { w.bits(1 << 1) }); // OCIE0A
+    tc0.tccr0a().write(|w| w.wgm0().ctc());
+    // 250 counts of 4 µs: 1 ms.
+    tc0.ocr0a().write(|w| w.set(249));
+    tc0.tcnt0().write(|w| w.set(0));
+    tc0.tccr0b().write(|w| w.cs0().prescale_64()); // 4 µs per count
+    tc0.timsk0().write(|w| w.ocie0a().set_bit());
 }
 
 #[avr_device::interrupt(atmega328p)]
@@ -36,7 +36,7 @@ pub fn micros(tc0: &TC0) -> u32 {
         let mut ms = MILLIS.borrow(cs).get();
         let mut count = tc0.tcnt0().read().bits();
         // A compare match pending but not yet serviced: the counter wrapped.
-        if tc0.tifr0().read().bits() & (1 << 1) != 0 {
+        if tc0.tifr0().read().ocf0a().bit_is_set() {
             count = tc0.tcnt0().read().bits();
             ms = ms.wrapping_add(1);
         }

@@ -12,12 +12,16 @@ pub enum TwiError {
     Timeout,
 }
 
-// TWCR bits.
-const TWINT: u8 = 1 << 7;
-const TWEA: u8 = 1 << 6;
-const TWSTA: u8 = 1 << 5;
-const TWSTO: u8 = 1 << 4;
-const TWEN: u8 = 1 << 2;
+/// What a TWCR command does besides clearing TWINT.
+#[derive(Clone, Copy)]
+enum Next {
+    /// A (repeated) START condition (TWSTA).
+    Start,
+    /// Receive a byte and ACK it (TWEA).
+    Ack,
+    /// Send TWDR, or receive a byte and NACK it.
+    Byte,
+}
 
 // Status codes (datasheet tables 21-3, 21-4).
 const START: u8 = 0x08;
@@ -34,23 +38,29 @@ const POLLS: u16 = 1_000;
 
 /// SCL = 16 MHz / (16 + 2·TWBR·1) = 400 kHz.
 pub fn init(twi: &TWI) {
-    // SAFETY (all writes): datasheet §21.9 values.
-    twi.twsr().write(|w| unsafe { w.bits(0) });
-    twi.twbr().write(|w| unsafe { w.bits(12) });
-    twi.twcr().write(|w| unsafe { w.bits(TWEN) });
+    twi.twsr().write(|w| w.twps().prescaler_1());
+    twi.twbr().write(|w| w.set(12));
+    twi.twcr().write(|w| w.twen().set_bit());
 }
 
-fn command(twi: &TWI, bits: u8, expect: u8) -> Result<(), TwiError> {
-    // SAFETY: a documented TWCR command.
-    twi.twcr().write(|w| unsafe { w.bits(bits | TWINT | TWEN) });
+fn command(twi: &TWI, next: Next, expect: u8) -> Result<(), TwiError> {
+    twi.twcr().write(|w| {
+        w.twint().set_bit().twen().set_bit();
+        match next {
+            Next::Start => w.twsta().set_bit(),
+            Next::Ack => w.twea().set_bit(),
+            Next::Byte => w,
+        }
+    });
     let mut polls = POLLS;
-    while twi.twcr().read().bits() & TWINT == 0 {
+    while twi.twcr().read().twint().bit_is_clear() {
         polls -= 1;
         if polls == 0 {
             return Err(TwiError::Timeout);
         }
     }
-    let status = twi.twsr().read().bits() & 0xF8;
+    // TWS is bits 7..3: the status codes as the datasheet lists them.
+    let status = twi.twsr().read().tws().bits() << 3;
     if status == expect {
         Ok(())
     } else {
@@ -59,21 +69,19 @@ fn command(twi: &TWI, bits: u8, expect: u8) -> Result<(), TwiError> {
 }
 
 fn send(twi: &TWI, byte: u8, expect: u8) -> Result<(), TwiError> {
-    // SAFETY: any byte may be written to TWDR.
-    twi.twdr().write(|w| unsafe { w.bits(byte) });
-    command(twi, 0, expect)
+    twi.twdr().write(|w| w.set(byte));
+    command(twi, Next::Byte, expect)
 }
 
 fn stop(twi: &TWI) {
-    // SAFETY: STOP condition.
     twi.twcr()
-        .write(|w| unsafe { w.bits(TWINT | TWEN | TWSTO) });
+        .write(|w| w.twint().set_bit().twen().set_bit().twsto().set_bit());
 }
 
 /// Writes `value` to register `reg` of device `addr`.
 pub fn write_register(twi: &TWI, addr: u8, reg: u8, value: u8) -> Result<(), TwiError> {
     let r = (|| {
-        command(twi, TWSTA, START)?;
+        command(twi, Next::Start, START)?;
         send(twi, addr << 1, SLA_W_ACK)?;
         send(twi, reg, DATA_W_ACK)?;
         send(twi, value, DATA_W_ACK)
@@ -85,17 +93,17 @@ pub fn write_register(twi: &TWI, addr: u8, reg: u8, value: u8) -> Result<(), Twi
 /// Reads `out.len()` registers of device `addr` from `reg` on (repeated start).
 pub fn read_registers(twi: &TWI, addr: u8, reg: u8, out: &mut [u8]) -> Result<(), TwiError> {
     let r = (|| {
-        command(twi, TWSTA, START)?;
+        command(twi, Next::Start, START)?;
         send(twi, addr << 1, SLA_W_ACK)?;
         send(twi, reg, DATA_W_ACK)?;
-        command(twi, TWSTA, REPEATED_START)?;
+        command(twi, Next::Start, REPEATED_START)?;
         send(twi, (addr << 1) | 1, SLA_R_ACK)?;
         let last = out.len().saturating_sub(1);
         for (i, b) in out.iter_mut().enumerate() {
             if i < last {
-                command(twi, TWEA, DATA_R_ACK)?;
+                command(twi, Next::Ack, DATA_R_ACK)?;
             } else {
-                command(twi, 0, DATA_R_NACK)?;
+                command(twi, Next::Byte, DATA_R_NACK)?;
             }
             *b = twi.twdr().read().bits();
         }

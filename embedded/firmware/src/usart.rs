@@ -58,22 +58,20 @@ static RX: Mutex<RefCell<Ring<64>>> = Mutex::new(RefCell::new(Ring::new()));
 /// power of two, so that the index wraps without a division in the interrupt.
 static TX: Mutex<RefCell<Ring<128>>> = Mutex::new(RefCell::new(Ring::new()));
 
-/// UCSR0B bits.
-const RXCIE0: u8 = 1 << 7;
-const UDRIE0: u8 = 1 << 5;
-const RXEN0: u8 = 1 << 4;
-const TXEN0: u8 = 1 << 3;
-
 /// Starts the port.
 pub fn init(usart: &USART0) {
-    // SAFETY (all writes): datasheet §19.10 values. U2X0 before UBRR0:
-    // the chip does not care, but simavr takes the rate at the UBRR0 write.
-    usart.ucsr0a().write(|w| unsafe { w.bits(1 << 1) }); // U2X0
-    usart.ubrr0().write(|w| unsafe { w.bits(16) });
-    usart.ucsr0c().write(|w| unsafe { w.bits(0b0000_0110) }); // 8N1
+    // U2X0 before UBRR0: the chip does not care, but simavr takes the
+    // rate at the UBRR0 write.
+    usart.ucsr0a().write(|w| w.u2x0().set_bit());
+    // 16 MHz / (8 · (16 + 1)) = 117 647 Bd, 2.1 % from 115 200 (datasheet §19.11).
+    usart.ubrr0().write(|w| w.set(16));
+    usart.ucsr0c().write(|w| {
+        w.umsel0().usart_async().upm0().disabled().usbs0().stop1();
+        w.ucsz0().chr8()
+    });
     usart
         .ucsr0b()
-        .write(|w| unsafe { w.bits(RXCIE0 | RXEN0 | TXEN0) });
+        .write(|w| w.rxcie0().set_bit().rxen0().set_bit().txen0().set_bit());
 }
 
 #[avr_device::interrupt(atmega328p)]
@@ -92,10 +90,8 @@ fn USART_UDRE() {
     // SAFETY: the interrupt owns the data register's write side.
     let usart = unsafe { &*USART0::ptr() };
     interrupt::free(|cs| match TX.borrow(cs).borrow_mut().pop() {
-        Some(b) => usart.udr0().write(|w| unsafe { w.bits(b) }),
-        None => usart
-            .ucsr0b()
-            .modify(|r, w| unsafe { w.bits(r.bits() & !UDRIE0) }),
+        Some(b) => usart.udr0().write(|w| w.set(b)),
+        None => usart.ucsr0b().modify(|_, w| w.udrie0().clear_bit()),
     });
 }
 
@@ -115,10 +111,8 @@ pub fn write_all(usart: &USART0, bytes: &[u8]) -> bool {
         for &b in bytes {
             tx.push(b);
         }
-        // SAFETY: enabling the data-register-empty interrupt.
-        usart
-            .ucsr0b()
-            .modify(|r, w| unsafe { w.bits(r.bits() | UDRIE0) });
+        // The data-register-empty interrupt drains the ring.
+        usart.ucsr0b().modify(|_, w| w.udrie0().set_bit());
         true
     })
 }
