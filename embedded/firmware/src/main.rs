@@ -8,9 +8,10 @@
 //! image does not fit the ATmega328P (docs/FIRMWARE.md: build.rs links it
 //! for 64 KiB of flash and 8 KiB of RAM, for the SITL's measurements);
 //! the board a builder flashes is the Nano 33 BLE (embedded/nrf52840).
-//! With the test-only feature `test-stand-in` the image is the SITL
-//! machinery's test image instead (`stand_in_loop`). docs/FIRMWARE.md has
-//! the pin map, the frames, the failsafe rules and the measured budgets.
+//! The loop is `chain`'s; with the test-only feature `test-stand-in` the
+//! image is the SITL machinery's test image instead (`stand_in_loop`).
+//! docs/FIRMWARE.md has the pin map, the frames, the failsafe rules and
+//! the measured budgets.
 #![no_std]
 #![no_main]
 #![feature(abi_avr_interrupt, asm_experimental_arch)]
@@ -20,9 +21,7 @@ compile_error!("one of the features chain (the default) and test-stand-in");
 #[cfg(not(any(feature = "chain", feature = "test-stand-in")))]
 compile_error!("one of the features chain (the default) and test-stand-in");
 
-// The image: spherebot-app's chain over this board (`board`).
-#[cfg(feature = "chain")]
-mod board;
+// The drivers, both images'.
 mod encoder;
 mod motor;
 mod pins;
@@ -32,7 +31,15 @@ mod twi;
 mod usart;
 mod watchdog;
 
-// The test image's own loop and what only it uses.
+// The one place a feature chooses the image; main and the loops carry no
+// feature of their own. The image: spherebot-app's chain over this board.
+#[cfg(feature = "chain")]
+mod board;
+#[cfg(feature = "chain")]
+mod chain;
+#[cfg(feature = "chain")]
+use chain as image;
+// The test image: its own loop and what only it uses.
 #[cfg(feature = "test-stand-in")]
 mod control;
 #[cfg(feature = "test-stand-in")]
@@ -51,6 +58,8 @@ mod stand_in_loop;
 #[cfg(feature = "test-stand-in")]
 #[path = "../../app/src/supervisor.rs"]
 mod supervisor;
+#[cfg(feature = "test-stand-in")]
+use stand_in_loop as image;
 
 use avr_device::atmega328p::Peripherals;
 
@@ -63,21 +72,6 @@ extern "C" {}
 /// Byte the free RAM is painted with at boot; the simulation finds the
 /// deepest stack as the lowest byte that changed.
 const PAINT: u8 = 0xA5;
-/// A burst identical to the previous one this many periods in a row is a
-/// frozen sensor (a real MPU6050's noise changes the low bits every sample).
-/// (spherebot-app's, which the test image does not link.)
-#[cfg(feature = "test-stand-in")]
-const FROZEN_PERIODS: u8 = 5;
-
-/// What this image is (spherebot_app::identity), in flash only
-/// (`.progmem.data`: no RAM).
-#[cfg(feature = "chain")]
-#[used]
-#[no_mangle]
-#[link_section = ".progmem.data"]
-pub static SPHEREBOT_IDENTITY: [u8; spherebot_app::identity::LEN] =
-    spherebot_app::identity::line(<board::Nano as spherebot_app::Board>::ID);
-
 extern "C" {
     /// First free RAM byte after .data and .bss (avr-libc's linker script).
     static __heap_start: u8;
@@ -132,10 +126,7 @@ fn main() -> ! {
     // SAFETY: the only owner of the peripherals, taken once.
     let dp = unsafe { Peripherals::steal() };
     let by_watchdog = watchdog::init(&dp.CPU, &dp.WDT);
-    #[cfg(feature = "test-stand-in")]
-    identity::keep();
-    #[cfg(feature = "chain")]
-    core::hint::black_box(core::ptr::addr_of!(SPHEREBOT_IDENTITY));
+    image::keep_identity();
     paint_free_ram(&dp);
     servo::init(&dp.TC1, &dp.PORTB);
     motor::init(&dp.TC2, &dp.PORTB);
@@ -155,40 +146,5 @@ fn main() -> ! {
     tick::init(&dp.TC0);
     // SAFETY: every interrupt's shared state is behind a Mutex.
     unsafe { avr_device::interrupt::enable() };
-    #[cfg(feature = "test-stand-in")]
-    {
-        // Built here, in main's frame, so that the loop's frame does not
-        // hold the construction's temporaries as well.
-        let mut controller = control::build();
-        stand_in_loop::run(&dp, by_watchdog, &mut controller)
-    }
-    #[cfg(feature = "chain")]
-    {
-        let mut app = spherebot_app::App::new(by_watchdog);
-        run(&dp, &mut app)
-    }
-}
-
-/// The image's loop (spherebot-app over [`board::Nano`]); never returns.
-#[cfg(feature = "chain")]
-#[inline(never)]
-fn run(dp: &Peripherals, app: &mut spherebot_app::App) -> ! {
-    use spherebot_link::board::PERIOD_MS;
-    let mut board = board::Nano::new(dp);
-    let mut next = tick::millis().wrapping_add(u32::from(PERIOD_MS));
-    loop {
-        tick::sleep_until(next, || app.poll(&mut board));
-        awake(dp, true);
-        app.period(&mut board);
-        // An overrun when the next period's tick has already passed.
-        next = next.wrapping_add(u32::from(PERIOD_MS));
-        let now = tick::millis();
-        let overran = (now.wrapping_sub(next) as i32) >= 0;
-        if overran {
-            next = now.wrapping_add(1);
-        }
-        app.end_period(&mut board, overran);
-        watchdog::feed();
-        awake(dp, false);
-    }
+    image::start(&dp, by_watchdog)
 }

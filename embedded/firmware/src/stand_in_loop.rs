@@ -8,11 +8,30 @@
 use crate::{
     awake, control, encoder, inbox, motor, mpu6050, run_led, servo, stand_in, supervisor, tick,
 };
-use crate::{outputs_off, usart, watchdog, FROZEN_PERIODS};
+use crate::{identity, outputs_off, usart, watchdog};
 use avr_device::atmega328p::Peripherals;
 use spherebot_core::controller::{Controller, Measurement, Setpoint};
 use spherebot_link::board::PERIOD_MS;
 use spherebot_link::{faults, Message, Mode, Telemetry, TELEMETRY_FRAME};
+
+/// A burst identical to the previous one this many periods in a row is a
+/// frozen sensor (a real MPU6050's noise changes the low bits every sample).
+/// (spherebot-app's, which the test image does not link.)
+const FROZEN_PERIODS: u8 = 5;
+
+/// Keeps the identity in the image (the linker drops what nothing uses).
+#[inline(always)]
+pub fn keep_identity() {
+    identity::keep();
+}
+
+/// Builds the controller in the caller's frame, so that the loop's frame
+/// does not hold the construction's temporaries as well, and runs the loop.
+#[inline(always)]
+pub fn start(dp: &Peripherals, by_watchdog: bool) -> ! {
+    let mut controller = control::build();
+    run(dp, by_watchdog, &mut controller)
+}
 
 /// One period's controller update, in a frame of its own: fills the
 /// report's torque, estimate and references from its state and setpoint;
@@ -41,7 +60,7 @@ fn send_report(dp: &Peripherals, report: &Telemetry) {
 
 /// The loop; never returns.
 #[inline(never)]
-pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) -> ! {
+fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) -> ! {
     let mut supervisor = supervisor::Supervisor::new(by_watchdog);
     let mut inbox = inbox::Inbox::new();
     let mut estimator = stand_in::Estimator::new(encoder::count());
