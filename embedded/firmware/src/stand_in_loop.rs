@@ -6,13 +6,32 @@
 //! (docs/FIRMWARE.md); it cannot balance a real robot.
 
 use crate::{
-    control, encoder, inbox, motor, mpu6050, pin, pins, servo, stand_in, supervisor, tick,
+    awake, control, encoder, inbox, motor, mpu6050, run_led, servo, stand_in, supervisor, tick,
 };
-use crate::{outputs_off, usart, watchdog, FROZEN_PERIODS};
+use crate::{identity, outputs_off, usart, watchdog};
 use avr_device::atmega328p::Peripherals;
 use spherebot_core::controller::{Controller, Measurement, Setpoint};
 use spherebot_link::board::PERIOD_MS;
 use spherebot_link::{faults, Message, Mode, Telemetry, TELEMETRY_FRAME};
+
+/// A burst identical to the previous one this many periods in a row is a
+/// frozen sensor (a real MPU6050's noise changes the low bits every sample).
+/// (spherebot-app's, which the test image does not link.)
+const FROZEN_PERIODS: u8 = 5;
+
+/// Keeps the identity in the image (the linker drops what nothing uses).
+#[inline(always)]
+pub fn keep_identity() {
+    identity::keep();
+}
+
+/// Builds the controller in the caller's frame, so that the loop's frame
+/// does not hold the construction's temporaries as well, and runs the loop.
+#[inline(always)]
+pub fn start(dp: &Peripherals, by_watchdog: bool) -> ! {
+    let mut controller = control::build();
+    run(dp, by_watchdog, &mut controller)
+}
 
 /// One period's controller update, in a frame of its own: fills the
 /// report's torque, estimate and references from its state and setpoint;
@@ -41,7 +60,7 @@ fn send_report(dp: &Peripherals, report: &Telemetry) {
 
 /// The loop; never returns.
 #[inline(never)]
-pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) -> ! {
+fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active) -> ! {
     let mut supervisor = supervisor::Supervisor::new(by_watchdog);
     let mut inbox = inbox::Inbox::new();
     let mut estimator = stand_in::Estimator::new(encoder::count());
@@ -63,7 +82,7 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
     loop {
         tick::sleep_until(next, || inbox.drain(&mut supervisor, controller));
         let t0 = tick::micros(&dp.TC0);
-        pin(dp, pins::AWAKE, true);
+        awake(dp, true);
         let mut seen = if overrun { faults::OVERRUN } else { 0 };
 
         // Commands first, so that a Start or a gain takes effect at this
@@ -131,7 +150,7 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
         let (mut mode, mut bits, entering) = supervisor.period(seen);
         // The LED before the update: the simulation takes its edge as the
         // loop's t = 0 (this period's sensor burst).
-        pin(dp, pins::RUN_LED, mode == Mode::Running);
+        run_led(dp, mode == Mode::Running);
         if entering {
             // A fresh controller each time the loop closes: its estimates
             // are stale after a stop or a fault; its position reference
@@ -152,7 +171,7 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
                 mode = supervisor.held();
             }
         }
-        pin(dp, pins::RUN_LED, mode == Mode::Running);
+        run_led(dp, mode == Mode::Running);
         if mode == Mode::Running {
             let (half_us, duty) = (
                 stand_in::servo_half_us(report.torque[0]),
@@ -209,6 +228,6 @@ pub fn run(dp: &Peripherals, by_watchdog: bool, controller: &mut control::Active
         }
         period = period.wrapping_add(1);
         watchdog::feed();
-        pin(dp, pins::AWAKE, false);
+        awake(dp, false);
     }
 }
