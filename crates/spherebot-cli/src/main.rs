@@ -153,12 +153,6 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    // Before any vector instruction: a binary built for x86-64-v3 (the
-    // repository's .cargo/config.toml) on an older CPU says so in one line.
-    if let Some(message) = spherebot_sim::cpu::unsupported() {
-        let _ = std::io::Write::write_all(&mut std::io::stderr(), message.as_bytes());
-        return ExitCode::from(1);
-    }
     // A bug must still end in one line and exit code 1, not a panic report.
     std::panic::set_hook(Box::new(|info| {
         report(&format!(

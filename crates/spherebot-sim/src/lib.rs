@@ -3,12 +3,10 @@
 //! The simulator over `spherebot-core`: fixed-step RK4 of the plant with the
 //! controller sampled and held, scenarios from TOML files, logs and output.
 #![deny(missing_docs)]
-// Unsafe nowhere but the CPUID probe of `cpu` (the instructions, no memory).
-#![deny(unsafe_code)]
+#![forbid(unsafe_code)]
 
 pub mod actuator;
 pub mod batch;
-pub mod cpu;
 pub mod dc_motor;
 pub mod disturbance;
 pub mod error;
