@@ -666,8 +666,26 @@ fn the_engines_agree_and_the_batch_engine_names_what_it_does_not_cover() {
         ],
     );
     assert!(out.status.success(), "{out:?}");
+    // The 3D plant runs in lanes too: no note.
+    assert!(!stderr(&out).contains("does not cover"), "{}", stderr(&out));
+    let opposing = format!("{SHORT}\n[disturbance]\nrolling_friction_opposes = true\n");
+    std::fs::write(dir.join("opposing.toml"), opposing).unwrap();
+    let out = spherebot_in(
+        &dir,
+        &[
+            "sweep",
+            "--scenario",
+            "opposing.toml",
+            "--runs",
+            "2",
+            "--out",
+            "opposing",
+            "--no-figures",
+        ],
+    );
+    assert!(out.status.success(), "{out:?}");
     let notes = stderr(&out)
-        .matches("the batch engine does not cover the 3D plant")
+        .matches("the batch engine does not cover the opposing rolling friction")
         .count();
     assert_eq!(notes, 1, "{}", stderr(&out));
     let bad = spherebot_in(

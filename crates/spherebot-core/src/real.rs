@@ -42,6 +42,11 @@ pub trait Lane:
     fn sqrt_each(self) -> Self;
     /// |x| per lane.
     fn abs_each(self) -> Self;
+    /// atan2(self, x) per lane: the angle of (x, self) in (−π, π]
+    /// ([`Real::arctan2`] for a scalar).
+    fn atan2_each(self, x: Self) -> Self;
+    /// max(self, other) per lane, as `f64::max`: the other value where one is NaN.
+    fn max_each(self, other: Self) -> Self;
     /// `self < other`, per lane (false for NaN).
     fn lt_mask(self, other: Self) -> Self::Mask;
     /// `self ≤ other`, per lane (false for NaN).
@@ -239,6 +244,14 @@ macro_rules! scalar_lane {
                 Float::abs(self)
             }
             #[inline(always)]
+            fn atan2_each(self, x: Self) -> Self {
+                Real::arctan2(self, x)
+            }
+            #[inline(always)]
+            fn max_each(self, other: Self) -> Self {
+                Float::max(self, other)
+            }
+            #[inline(always)]
             fn lt_mask(self, other: Self) -> bool {
                 self < other
             }
@@ -325,6 +338,14 @@ macro_rules! wide_lane {
             #[inline(always)]
             fn abs_each(self) -> Self {
                 self.abs()
+            }
+            #[inline(always)]
+            fn atan2_each(self, x: Self) -> Self {
+                self.atan2(x)
+            }
+            #[inline(always)]
+            fn max_each(self, other: Self) -> Self {
+                self.max(other)
             }
             #[inline(always)]
             fn lt_mask(self, other: Self) -> Self {

@@ -3,7 +3,8 @@
 //! sensor, ±20 % robots), 64 runs of 0.5 s (5 001 RK4 steps each: two tasks
 //! of the batch engine, which groups 32 runs a task), on rayon
 //! pools of 1 and 2 threads; and the scaling with the number of runs
-//! (10² and 10³ runs of 0.1 s, 1 001 steps each).
+//! (10² and 10³ runs of 0.1 s, 1 001 steps each); and the same sweep on
+//! the 3D plant (`[plant] kind = "3d"`), 32 runs of 0.2 s on 2 threads.
 //!
 //! `cargo bench -p spherebot-lab --bench batch`; the runs/s, the ns per
 //! run-step and the ratio batch / scalar are printed at the end.
@@ -18,11 +19,14 @@ use std::time::{Duration, Instant};
 const RUNS: u64 = 64;
 const DURATION: f64 = 0.5;
 
-fn robustness_of(duration: f64) -> Sweep {
-    let text = include_str!("../../../scenarios/robustness.toml")
+fn robustness_text(duration: f64) -> String {
+    include_str!("../../../scenarios/robustness.toml")
         .replace("duration = 20.0", &format!("duration = {duration}"))
-        .replace("gains = \"corrected\"", "gains = \"robust\"");
-    Sweep::from_toml_str(&text).expect("the bench scenario is valid")
+        .replace("gains = \"corrected\"", "gains = \"robust\"")
+}
+
+fn robustness_of(duration: f64) -> Sweep {
+    Sweep::from_toml_str(&robustness_text(duration)).expect("the bench scenario is valid")
 }
 
 fn robustness() -> Sweep {
@@ -136,5 +140,42 @@ fn scaling(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, engines, scaling);
+/// The 3D plant: both engines on 2 threads, 32 runs of 0.2 s.
+fn three_d(c: &mut Criterion) {
+    let (runs, duration) = (32u64, 0.2);
+    let text = robustness_text(duration) + "\n[plant]\nkind = \"3d\"\n";
+    let sweep = Sweep::from_toml_str(&text).expect("the bench scenario is valid");
+    let pools = pools();
+    let pool = &pools[1].1;
+    let mut g = c.benchmark_group("robustness_3d_32_runs_0.2s");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(10));
+    for engine in [Engine::Scalar, Engine::Batch] {
+        g.bench_function(format!("{engine:?}_threads_2").to_lowercase(), |b| {
+            b.iter(|| black_box(sweep_runs(engine, pool, &sweep, runs)))
+        });
+    }
+    g.finish();
+    let steps = runs as f64 * ((duration / 1e-4_f64).round() + 1.0);
+    let mut times = [Vec::new(), Vec::new()];
+    for _ in 0..5 {
+        for (i, engine) in [Engine::Scalar, Engine::Batch].into_iter().enumerate() {
+            let start = Instant::now();
+            black_box(sweep_runs(engine, pool, &sweep, runs));
+            times[i].push(start.elapsed().as_secs_f64());
+        }
+    }
+    for t in &mut times {
+        t.sort_by(f64::total_cmp);
+    }
+    let (scalar, batch) = (times[0][2], times[1][2]);
+    println!(
+        "3D plant, 2 threads: scalar {:.0} ns/run-step, batch {:.0} ns/run-step, batch/scalar throughput {:.2}",
+        scalar / steps * 1e9,
+        batch / steps * 1e9,
+        scalar / batch
+    );
+}
+
+criterion_group!(benches, engines, scaling, three_d);
 criterion_main!(benches);

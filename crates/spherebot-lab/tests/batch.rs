@@ -148,3 +148,56 @@ fn batch_follows_pulses_limits_delays_and_ramps() {
         assert!(rel < 1e-7, "{key}: relative difference {rel:e}");
     }
 }
+
+/// The 3D plant in lanes: robustness.toml on `[plant] kind = "3d"` with
+/// the robust preset, ±20 % robots, each lane its own floor (a free
+/// spin, a held one, torsional Coulomb friction; Ξy opposing the rolling
+/// or along the shaft) and its own observation (world frame, the box's
+/// sensors, the heading frame), a decoupled run among them (its own
+/// lanes): the same failures and every metric, the path's too, within
+/// 1e-7 relative of the scalar engine's.
+#[test]
+fn batch_steps_the_3d_plant_as_the_scalar_engine() {
+    use spherebot_sim::plant3d::{RollingResistance, Spin};
+    use spherebot_sim::plant_spec::{Observe, PlantKind};
+    let text = include_str!("../../../scenarios/robustness.toml")
+        .replace("duration = 20.0", "duration = 1.0")
+        .replace("gains = \"corrected\"", "gains = \"robust\"")
+        + "\n[plant]\nkind = \"3d\"\n";
+    let sweep = Sweep::from_toml_str(&text).unwrap();
+    let mut list = scenarios(&sweep, 11);
+    for (i, s) in list.iter_mut().enumerate() {
+        s.plant.observe = Observe::ALL[i % 3];
+        s.plant.contact.spin = match i % 4 {
+            1 => Spin::None,
+            2 => Spin::Coulomb {
+                torque: Spin::DEFAULT_FRICTION,
+                rate: 0.05,
+            },
+            _ => Spin::Free,
+        };
+        if i % 5 == 3 {
+            s.plant.contact.rolling_resistance = RollingResistance::AlongShaft;
+        }
+        // Rolled sideways and leaning forward: every coupling of the 3D plant.
+        s.initial[6] = 0.05;
+    }
+    list[7].plant.kind = PlantKind::Decoupled;
+    assert!(list.iter().all(|s| unsupported(s).is_none()));
+    let refs: Vec<&Scenario> = list.iter().collect();
+    let batch = run_batch(&refs);
+    for (i, (s, b)) in list.iter().zip(&batch).enumerate() {
+        let scalar = run_scenario::<f64>(s, &mut NoRows).unwrap();
+        let b = b.as_ref().unwrap();
+        assert_eq!(b.log.diverged, scalar.log.diverged, "run {i}");
+        assert_eq!(b.log.faults, scalar.log.faults, "run {i}");
+        assert_eq!(
+            b.metrics.path.is_some(),
+            s.plant.kind == PlantKind::ThreeD,
+            "run {i}: a path on the 3D plant only"
+        );
+        let (rel, key) = spread(&b.metrics, &scalar.metrics);
+        eprintln!("run {i}: largest relative difference {rel:.1e} ({key})");
+        assert!(rel < 1e-7, "run {i}, {key}: relative difference {rel:e}");
+    }
+}

@@ -158,13 +158,13 @@ pub(crate) struct GuidanceAccumulator {
 /// What [`Accumulator`] keeps of the path.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PathAccumulator {
-    start: [f64; 2],
-    last: [f64; 2],
-    length: f64,
-    heading_max: f64,
-    lateral_max: f64,
-    tilt_max: f64,
-    tilt_max_after: Option<f64>,
+    pub(crate) start: [f64; 2],
+    pub(crate) last: [f64; 2],
+    pub(crate) length: f64,
+    pub(crate) heading_max: f64,
+    pub(crate) lateral_max: f64,
+    pub(crate) tilt_max: f64,
+    pub(crate) tilt_max_after: Option<f64>,
 }
 
 /// One number of [`Metrics`]: its name (the key of `metrics.json`, the

@@ -2,18 +2,30 @@
 //! the same IEEE operations on the same values in the same order, each
 //! `Option` and `if` of the scalar accumulator a mask per lane, so that a
 //! lane's [`LaneMetrics::accumulator`] is the accumulator its rows would
-//! have built one by one (tested below on random rows). The decoupled plant
-//! has no pose and no guidance, so their parts are absent.
+//! have built one by one (tested below on random rows). The path's part
+//! (the 3D plant's pose) is the scalar one's up to the rounding of its
+//! step lengths (√(dx² + dy²) where the scalar accumulator takes `hypot`);
+//! guidance is not in lanes.
 
 use super::lane::{with_lane, TRUE, V};
+use crate::log::Pose;
 use crate::log::Row;
 use crate::metrics::{
-    Accumulator, Iae, Settle, E6_BAND_FRACTION, OBSTACLE_WINDOW, RAMP_START, X1_BAND,
+    Accumulator, Iae, PathAccumulator, Settle, E6_BAND_FRACTION, OBSTACLE_WINDOW, RAMP_START,
+    X1_BAND,
 };
 use spherebot_core::controller::Faults;
 
-/// One row of every lane: [`Row`] in structure of arrays (no pose, no
-/// guidance, the faults kept per lane by the caller).
+/// The pose of every lane (the 3D plant's): [`Pose`] in lanes.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct LanePose {
+    pub position: [V; 2],
+    pub heading: V,
+    pub tilt: V,
+}
+
+/// One row of every lane: [`Row`] in structure of arrays (no guidance, the
+/// faults kept per lane by the caller).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct LaneRow {
     pub t: V,
@@ -24,6 +36,7 @@ pub(super) struct LaneRow {
     pub estimate: [V; 2],
     pub pendulum_reference: [V; 2],
     pub true_reference: [V; 2],
+    pub pose: Option<LanePose>,
 }
 
 impl LaneRow {
@@ -40,7 +53,11 @@ impl LaneRow {
             pendulum_reference: two(&self.pendulum_reference),
             true_reference: two(&self.true_reference),
             faults,
-            pose: None,
+            pose: self.pose.map(|p| Pose {
+                position: [p.position[0].to_array()[i], p.position[1].to_array()[i]],
+                heading: p.heading.to_array()[i],
+                tilt: p.tilt.to_array()[i],
+            }),
             guidance: None,
         }
     }
@@ -108,6 +125,70 @@ impl LaneIae {
     }
 }
 
+/// [`PathAccumulator`] in lanes (`tilt_max_after` NaN where the scalar one
+/// is `None`); whether a lane has had a row is [`LaneMetrics`]'s mask.
+#[derive(Clone, Copy, Debug)]
+struct LanePath {
+    start: [V; 2],
+    last: [V; 2],
+    length: V,
+    heading_max: V,
+    lateral_max: V,
+    tilt_max: V,
+    tilt_max_after: V,
+}
+
+impl LanePath {
+    const NEW: LanePath = LanePath {
+        start: [V::ZERO; 2],
+        last: [V::ZERO; 2],
+        length: V::ZERO,
+        heading_max: V::ZERO,
+        lateral_max: V::ZERO,
+        tilt_max: V::ZERO,
+        tilt_max_after: V::splat(f64::NAN),
+    };
+
+    /// The scalar accumulator's path part of a row, `previous` where the
+    /// lane has had a row.
+    #[inline(always)]
+    fn push(&mut self, previous: V, t: V, p: &LanePose) {
+        for c in 0..2 {
+            self.start[c] = previous.select(self.start[c], p.position[c]);
+            self.last[c] = previous.select(self.last[c], p.position[c]);
+        }
+        let (dx, dy) = (p.position[0] - self.last[0], p.position[1] - self.last[1]);
+        self.length += (dx * dx + dy * dy).sqrt();
+        self.last = p.position;
+        self.heading_max = self.heading_max.max(p.heading.abs());
+        self.lateral_max = self.lateral_max.max((p.position[1] - self.start[1]).abs());
+        let tilt = p.tilt.abs();
+        self.tilt_max = self.tilt_max.max(tilt);
+        let after = self
+            .tilt_max_after
+            .is_nan()
+            .select(V::ZERO, self.tilt_max_after)
+            .max(tilt);
+        self.tilt_max_after = t
+            .simd_ge(V::splat(RAMP_START))
+            .select(after, self.tilt_max_after);
+    }
+
+    fn lane(&self, i: usize) -> PathAccumulator {
+        let at = |v: V| v.to_array()[i];
+        let after = at(self.tilt_max_after);
+        PathAccumulator {
+            start: [at(self.start[0]), at(self.start[1])],
+            last: [at(self.last[0]), at(self.last[1])],
+            length: at(self.length),
+            heading_max: at(self.heading_max),
+            lateral_max: at(self.lateral_max),
+            tilt_max: at(self.tilt_max),
+            tilt_max_after: (!after.is_nan()).then_some(after),
+        }
+    }
+}
+
 /// The accumulators of every lane.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct LaneMetrics {
@@ -142,6 +223,8 @@ pub(super) struct LaneMetrics {
     event_dip: V,
     /// Some lane has an event (else its part is skipped).
     any_event: bool,
+    /// The path (rows with a pose).
+    path: LanePath,
 }
 
 impl LaneMetrics {
@@ -169,6 +252,7 @@ impl LaneMetrics {
         event_peak: V::ZERO,
         event_dip: V::splat(f64::INFINITY),
         any_event: false,
+        path: LanePath::NEW,
     };
 
     /// Lane `i` made new, with the obstacle event at `event` (if any).
@@ -209,6 +293,15 @@ impl LaneMetrics {
         lane!(event_seen);
         lane!(event_peak);
         lane!(event_dip);
+        for c in 0..2 {
+            lane!(path.start[c]);
+            lane!(path.last[c]);
+        }
+        lane!(path.length);
+        lane!(path.heading_max);
+        lane!(path.lateral_max);
+        lane!(path.tilt_max);
+        lane!(path.tilt_max_after);
         self.event = with_lane(self.event, i, event.unwrap_or(f64::INFINITY));
         self.any_event = self.event.simd_lt(V::splat(f64::INFINITY)).to_bitmask() != 0;
     }
@@ -264,6 +357,9 @@ impl LaneMetrics {
             self.event_peak = higher.select(deviation, self.event_peak);
             self.event_dip = window.select(self.event_dip.min(e6), self.event_dip);
         }
+        if let Some(pose) = &r.pose {
+            self.path.push(previous, t, pose);
+        }
         self.started = V::splat(TRUE);
         self.last_t = t;
     }
@@ -303,7 +399,8 @@ impl LaneMetrics {
             event_x1: seen.then(|| (at(self.event_x1[0]), at(self.event_x1[1]))),
             event_peak: at(self.event_peak),
             event_dip: at(self.event_dip),
-            path: None,
+            // The scalar accumulator has a path once a row with a pose came.
+            path: last.filter(|r| r.pose.is_some()).map(|_| self.path.lane(i)),
             guidance: None,
         }
     }
@@ -312,7 +409,7 @@ impl LaneMetrics {
 #[cfg(test)]
 mod tests {
     use crate::batch::lane::{LANES, V};
-    use crate::batch::lane_metrics::{LaneMetrics, LaneRow};
+    use crate::batch::lane_metrics::{LaneMetrics, LanePose, LaneRow};
     use crate::log::Row;
     use crate::metrics::Accumulator;
     use crate::rng::Xoshiro256;
@@ -362,6 +459,12 @@ mod tests {
                 row.x[5] = row.setpoint[1] + 0.03 * v();
                 row.estimate = [v(), v()];
                 row.true_reference = [v(), v()];
+                // A pose rolling forward, wandering sideways (the 3D plant's).
+                row.pose = Some(crate::log::Pose {
+                    position: [1e-3 * k as f64 + 1e-4 * v(), 0.02 * v()],
+                    heading: v(),
+                    tilt: 0.1 * v(),
+                });
             }
             let gather = |f: &dyn Fn(&Row) -> f64| V::from(core::array::from_fn(|i| f(&rows[i])));
             let lane_row = LaneRow {
@@ -376,6 +479,14 @@ mod tests {
                     gather(&|r| r.true_reference[0]),
                     gather(&|r| r.true_reference[1]),
                 ],
+                pose: Some(LanePose {
+                    position: [
+                        gather(&|r| r.pose.unwrap().position[0]),
+                        gather(&|r| r.pose.unwrap().position[1]),
+                    ],
+                    heading: gather(&|r| r.pose.unwrap().heading),
+                    tilt: gather(&|r| r.pose.unwrap().tilt),
+                }),
             };
             lanes.push(&lane_row);
             for i in 0..LANES {
@@ -385,7 +496,24 @@ mod tests {
         }
         for i in 0..LANES {
             let want = scalar[i].finish(0, 0, None);
-            let got = lanes.accumulator(i, i % 2 == 0, last[i]).finish(0, 0, None);
+            let mut got = lanes.accumulator(i, i % 2 == 0, last[i]).finish(0, 0, None);
+            // The path's length: √(dx² + dy²) against hypot, summed over
+            // 1000 steps (and the heading's drift per metre, divided by
+            // it); everything else bit for bit.
+            let (g, w) = (got.path.as_mut().unwrap(), want.path.as_ref().unwrap());
+            assert!(
+                (g.path_length - w.path_length).abs() <= 1e-13 * w.path_length,
+                "lane {i}: path length {} vs {}",
+                g.path_length,
+                w.path_length
+            );
+            let drift = (g.heading_drift_per_metre - w.heading_drift_per_metre).abs();
+            assert!(
+                drift <= 1e-13 * w.heading_drift_per_metre.abs(),
+                "lane {i}: drift"
+            );
+            g.path_length = w.path_length;
+            g.heading_drift_per_metre = w.heading_drift_per_metre;
             assert_eq!(
                 serde_json::to_string(&got).unwrap(),
                 serde_json::to_string(&want).unwrap(),

@@ -1,10 +1,13 @@
-//! The batch engine: many runs of the decoupled plant (6) + (12) stepped
-//! together, eight at a time in SIMD lanes (`wide::f64x8`, structure of
-//! arrays), for sweeps and tuning (docs/PERFORMANCE.md).
+//! The batch engine: many runs of the decoupled plant (6) + (12) or of the
+//! 3D plant stepped together, eight at a time in SIMD lanes
+//! (`wide::f64x8`, structure of arrays), for sweeps and tuning
+//! (docs/PERFORMANCE.md).
 //!
 //! Everything done at every integration step is done in lanes: the model of
 //! (14), (7) and (13) at the state (the core's own [`CoupledTerms`],
-//! generic over [`spherebot_core::Lane`]), the true references of (16)
+//! generic over [`spherebot_core::Lane`]), or the 3D plant's Kane's
+//! equations ([`crate::plant3d::Kane`], generic likewise) with its x1..x8,
+//! heading and tilt (`plant.rs`), the true references of (16)
 //! (its `equilibrium_angle`, a masked select), RK4's four stages, the
 //! schedules Ξ(t) and the setpoint (`lane_schedule.rs`: each lane holds its
 //! segment), the actuator's limits, the metrics (`lane_metrics.rs`: the
@@ -16,22 +19,25 @@
 //! has no per-lane code at all. A lane whose run ends (its duration
 //! reached, or diverged) is refilled with the next run.
 //!
-//! The lanes' `sin`, `cos` and `asin` are `wide`'s polynomials, not the C
-//! library's: a run agrees with the scalar engine to rounding, not bit for
-//! bit (measured in docs/PERFORMANCE.md). Everything else is the same IEEE
-//! arithmetic in the same order.
+//! The lanes' `sin`, `cos`, `asin` and `atan2` are `wide`'s polynomials,
+//! not the C library's: a run agrees with the scalar engine to rounding,
+//! not bit for bit (measured in docs/PERFORMANCE.md). Everything else is
+//! the same IEEE arithmetic in the same order (but a 3D run's path length,
+//! whose steps are √(dx² + dy²) against the scalar `hypot`).
 //!
-//! Not covered (see [`unsupported`]): the 3D plant, the on-board chain,
-//! guidance, the start-up sequence, delay compensation and the opposing
-//! rolling friction; such a scenario runs on the scalar engine.
+//! Not covered (see [`unsupported`]): the on-board chain, guidance, the
+//! start-up sequence, delay compensation and the decoupled plant's
+//! opposing rolling friction; such a scenario runs on the scalar engine.
 
 mod lane;
 mod lane_metrics;
 mod lane_schedule;
+mod plant;
 
 use crate::disturbance::TotalCursor;
 use crate::error::RunError;
 use crate::log::{bad_state, Divergence, RunLog};
+use crate::plant3d::{Plant3d, State3d};
 use crate::plant_spec::PlantKind;
 use crate::run::AnyController;
 use crate::runner::{accumulator_for, RunResult};
@@ -40,9 +46,8 @@ use crate::sensor::Sensor;
 use lane::{lanes_of, with_lane, TRUE, V};
 use lane_metrics::{LaneMetrics, LaneRow};
 use lane_schedule::LaneSchedule;
+use plant::{DecoupledLanes, LanePlant, PlantOf, ThreeDLanes};
 use spherebot_core::controller::{Faults, Measurement, Setpoint};
-use spherebot_core::model::MassProperties;
-use spherebot_core::plant::CoupledTerms;
 
 pub use lane::LANES;
 
@@ -70,9 +75,7 @@ impl Engine {
 /// The feature of `s` the batch engine does not cover, in words
 /// (`"the 3D plant"`), or `None` when it can run `s`.
 pub fn unsupported(s: &Scenario) -> Option<&'static str> {
-    if !matches!(s.plant.kind, PlantKind::Decoupled) {
-        Some("the 3D plant")
-    } else if !s.onboard.is_off() {
+    if !s.onboard.is_off() {
         Some("the on-board chain")
     } else if s.guidance.is_some() {
         Some("guidance")
@@ -80,7 +83,7 @@ pub fn unsupported(s: &Scenario) -> Option<&'static str> {
         Some("the start-up sequence")
     } else if s.controller.delay_compensation {
         Some("delay compensation")
-    } else if s.rolling_friction_opposes {
+    } else if s.rolling_friction_opposes && s.plant.kind == PlantKind::Decoupled {
         Some("the opposing rolling friction")
     } else {
         None
@@ -97,6 +100,8 @@ struct LaneRun<'a> {
     steps_per_control: u64,
     delay_steps: u64,
     controller: AnyController<f64>,
+    /// The 3D plant and its initial state (`[plant] kind = "3d"`).
+    three_d: Option<(Plant3d, State3d)>,
     /// Ξ with its pulses, per lane (`None`: no pulses, Ξ is read in lanes).
     pulsed: Option<TotalCursor<'a>>,
     sensor: Sensor,
@@ -112,9 +117,20 @@ impl<'a> LaneRun<'a> {
     fn new(slot: usize, s: &'a Scenario) -> Result<Self, RunError> {
         let controller =
             AnyController::<f64>::from_scenario(s).map_err(|e| RunError::Config(e.to_string()))?;
+        // As crate::run::three_d_for: a configuration error in one line.
+        let three_d = match s.plant.kind {
+            PlantKind::Decoupled => None,
+            PlantKind::ThreeD => Some(
+                s.plant
+                    .plant3d(&s.robot)
+                    .and_then(|plant| Ok((plant, plant.initial_state(&s.initial)?)))
+                    .map_err(|e| RunError::Config(format!("3D plant: {e}")))?,
+            ),
+        };
         Ok(Self {
             slot,
             scenario: s,
+            three_d,
             steps_per_control: (s.control_period / s.step).round().max(1.0) as u64,
             delay_steps: (s.controller.computation_delay / s.step).round() as u64,
             controller,
@@ -135,6 +151,14 @@ impl<'a> LaneRun<'a> {
         })
     }
 
+    /// What its plant in the lanes needs of it.
+    fn plant_of(&self) -> PlantOf<'_> {
+        PlantOf {
+            scenario: self.scenario,
+            three_d: self.three_d.as_ref(),
+        }
+    }
+
     /// The next step on which this run has work of its own: a sample or
     /// a torque coming out of the computation delay.
     fn next_event(&self) -> u64 {
@@ -145,12 +169,10 @@ impl<'a> LaneRun<'a> {
     }
 }
 
-/// The lanes: the plant states, mass products and everything of a step in
-/// structure-of-arrays form, and the run in each lane (`None`: idle, no
-/// run left).
-struct Lanes<'a> {
-    x: [V; 8],
-    mass: MassProperties<V>,
+/// The lanes: the plant, and everything of a step in structure-of-arrays
+/// form, and the run in each lane (`None`: idle, no run left).
+struct Lanes<'a, P> {
+    plant: P,
     h: V,
     /// The step k of each lane's run, as a float (exact: k < 2⁵³).
     k: V,
@@ -177,21 +199,15 @@ struct Lanes<'a> {
     pulsed: u32,
     metrics: LaneMetrics,
     runs: [Option<LaneRun<'a>>; LANES],
-    /// An idle lane's robot.
-    idle_mass: MassProperties<f64>,
 }
 
-impl<'a> Lanes<'a> {
+impl<'a, P: LanePlant> Lanes<'a, P> {
     /// Puts `run` in lane `i` (or idles the lane).
     fn load(&mut self, i: usize, run: Option<LaneRun<'a>>) {
         let set = |v: &mut V, value: f64| *v = with_lane(*v, i, value);
         match &run {
             Some(r) => {
                 let s = r.scenario;
-                for (v, value) in self.x.iter_mut().zip(s.initial) {
-                    set(v, value);
-                }
-                self.set_mass(i, MassProperties::of(&s.robot));
                 set(&mut self.h, s.step);
                 set(&mut self.end, (s.duration / s.step).round());
                 set(&mut self.event, 0.0);
@@ -205,10 +221,6 @@ impl<'a> Lanes<'a> {
                 self.metrics.reset(i, accumulator_for(s).event);
             }
             None => {
-                for v in self.x.iter_mut() {
-                    set(v, 0.0);
-                }
-                self.set_mass(i, self.idle_mass);
                 set(&mut self.h, 1e-4);
                 set(&mut self.end, f64::NAN);
                 set(&mut self.event, f64::NAN);
@@ -231,16 +243,8 @@ impl<'a> Lanes<'a> {
             .to_array()
             .iter()
             .all(|m| m.to_bits() == u64::MAX);
+        self.plant.load(i, run.as_ref().map(LaneRun::plant_of));
         self.runs[i] = run;
-    }
-
-    fn set_mass(&mut self, i: usize, m: MassProperties<f64>) {
-        let mass = &mut self.mass;
-        mass.a = with_lane(mass.a, i, m.a);
-        mass.mp = with_lane(mass.mp, i, m.mp);
-        mass.mp_r = with_lane(mass.mp_r, i, m.mp_r);
-        mass.mp_g = with_lane(mass.mp_g, i, m.mp_g);
-        mass.length = with_lane(mass.length, i, m.length);
     }
 
     /// Ξ(t) of each lane's run, as [`crate::disturbance::total`].
@@ -288,7 +292,7 @@ impl<'a> Lanes<'a> {
         let t = at(row.t);
         let disturbance = [at(row.disturbance[0]), at(row.disturbance[1])];
         if k == run.next_sample {
-            let x: [f64; 8] = core::array::from_fn(|j| at(row.x[j]));
+            let x = self.plant.observed(i, run.plant_of());
             let measured = run.sensor.measure(&x);
             let sp = Setpoint {
                 lean: at(row.setpoint[0]),
@@ -383,6 +387,33 @@ impl<'a> Lanes<'a> {
 pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
     let mut results: Vec<Option<Result<RunResult, RunError>>> =
         (0..scenarios.len()).map(|_| None).collect();
+    // Each plant in lanes of its own (a sweep may draw `plant.kind`).
+    for kind in PlantKind::ALL {
+        let slots: Vec<usize> = (0..scenarios.len())
+            .filter(|&i| scenarios[i].plant.kind == kind)
+            .collect();
+        if slots.is_empty() {
+            continue;
+        }
+        let group: Vec<&Scenario> = slots.iter().map(|&i| scenarios[i]).collect();
+        let out = match kind {
+            PlantKind::Decoupled => run_lanes::<DecoupledLanes>(&group),
+            PlantKind::ThreeD => run_lanes::<ThreeDLanes>(&group),
+        };
+        for (slot, r) in slots.into_iter().zip(out) {
+            results[slot] = Some(r);
+        }
+    }
+    results
+        .into_iter()
+        .map(|r| r.expect("every run was given a plant"))
+        .collect()
+}
+
+/// [`run_batch`] of runs on one plant.
+fn run_lanes<P: LanePlant>(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
+    let mut results: Vec<Option<Result<RunResult, RunError>>> =
+        (0..scenarios.len()).map(|_| None).collect();
     let mut next = 0usize;
     // The next run that can start, its failures to start recorded on the way.
     let mut take = |results: &mut Vec<Option<Result<RunResult, RunError>>>| {
@@ -398,17 +429,8 @@ pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
         }
         None
     };
-    let idle_mass = MassProperties::of(&Scenario::section4().robot);
-    let splat_mass = |m: MassProperties<f64>| MassProperties {
-        a: V::splat(m.a),
-        mp: V::splat(m.mp),
-        mp_r: V::splat(m.mp_r),
-        mp_g: V::splat(m.mp_g),
-        length: V::splat(m.length),
-    };
     let mut lanes = Lanes {
-        x: [V::ZERO; 8],
-        mass: splat_mass(idle_mass),
+        plant: P::new(),
         h: V::splat(1e-4),
         k: V::ZERO,
         end: V::splat(f64::NAN),
@@ -426,7 +448,6 @@ pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
         pulsed: 0,
         metrics: LaneMetrics::NEW,
         runs: core::array::from_fn(|_| None),
-        idle_mass,
     };
     for i in 0..LANES {
         let run = take(&mut results);
@@ -438,21 +459,19 @@ pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
         let t = lanes.k * h;
         let disturbance = lanes.xi_at(t);
         let setpoint = lanes.setpoint_at(t);
-        // The model at x: the true references of (16) and RK4's first stage.
-        let terms = CoupledTerms::with(&lanes.mass, &lanes.x);
-        let true_reference = [
-            terms.balance.equilibrium_angle(disturbance[0]).0,
-            terms.velocity.equilibrium_angle(disturbance[1]).0,
-        ];
+        // The model at x: the true references of (16) (and, on the
+        // decoupled plant, RK4's first stage).
+        let true_reference = lanes.plant.true_reference(disturbance);
         let mut row = LaneRow {
             t,
-            x: lanes.x,
+            x: *lanes.plant.x(),
             torque: [V::ZERO; 2],
             disturbance,
             setpoint,
             estimate: lanes.estimate,
             pendulum_reference: lanes.pendulum_reference,
             true_reference,
+            pose: lanes.plant.pose(),
         };
         // The lanes with work of their own at this step: samples, delays.
         let due = lanes.k.simd_eq(lanes.event).to_bitmask();
@@ -470,9 +489,10 @@ pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
         // RK4 with the torque held, Ξ at t + h/2 (stages 2, 3) and t + h.
         let xi_half = lanes.xi_at(t + V::splat(0.5) * h);
         let xi_end = lanes.xi_at(t + h);
-        let k1 = terms.derivative(&lanes.x, torque, disturbance);
-        let x = rk4_lanes(&lanes.mass, &lanes.x, h, k1, torque, [xi_half, xi_end]);
-        lanes.x = x;
+        lanes
+            .plant
+            .advance(h, torque, [disturbance, xi_half, xi_end]);
+        let x = *lanes.plant.x();
         lanes.k += V::ONE;
         // Divergence, per lane by mask; the cause in words only where one is bad.
         let mut bad = (x[2].abs().simd_ge(half_pi)) | (x[6].abs().simd_ge(half_pi));
@@ -519,33 +539,13 @@ pub fn run_batch(scenarios: &[&Scenario]) -> Vec<Result<RunResult, RunError>> {
         .collect()
 }
 
-/// One RK4 step in lanes from k1, as [`crate::integrator::rk4_step_from`]
-/// (the same operations in the same order): stages 2 and 3 with Ξ at
-/// t + h/2 (`xi[0]`), stage 4 with Ξ at t + h (`xi[1]`).
-#[inline]
-fn rk4_lanes(
-    mass: &MassProperties<V>,
-    x: &[V; 8],
-    h: V,
-    k1: [V; 8],
-    torque: [V; 2],
-    xi: [[V; 2]; 2],
-) -> [V; 8] {
-    let f = |y: &[V; 8], d: [V; 2]| CoupledTerms::with(mass, y).derivative(y, torque, d);
-    let stage = |k: &[V; 8], s: V| -> [V; 8] { core::array::from_fn(|i| x[i] + s * k[i]) };
-    let half = V::splat(0.5) * h;
-    let k2 = f(&stage(&k1, half), xi[0]);
-    let k3 = f(&stage(&k2, half), xi[0]);
-    let k4 = f(&stage(&k3, h), xi[1]);
-    let two = V::splat(2.0);
-    let sixth = h / V::splat(6.0);
-    core::array::from_fn(|i| x[i] + sixth * (k1[i] + two * k2[i] + two * k3[i] + k4[i]))
-}
-
 #[cfg(test)]
 mod tests {
+    use super::plant::rk4_decoupled;
     use super::*;
     use crate::integrator::rk4_step_from;
+    use spherebot_core::model::MassProperties;
+    use spherebot_core::plant::CoupledTerms;
     use spherebot_core::Plant;
 
     /// One lane step is the scalar RK4 step up to the transcendentals: with
@@ -588,7 +588,7 @@ mod tests {
             tau.map(V::splat),
             [V::splat(0.04), V::splat(0.09)],
         );
-        let out = rk4_lanes(
+        let out = rk4_decoupled(
             &mv,
             &x,
             V::splat(h),

@@ -10,16 +10,17 @@
 use super::geometry::{Mat3, Vec3};
 use spherebot_core::RobotParams;
 
-/// Mass, centre of mass and inertia tensor of one rigid body.
+/// Mass, centre of mass and inertia tensor of one rigid body (`T`: `f64`,
+/// or lanes of the batch engine's robots).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Body {
+pub struct Body<T = f64> {
     /// Mass, kg.
-    pub mass: f64,
+    pub mass: T,
     /// Centre of mass in the body's frame, m (from C for the shell and the
     /// yoke, from the servo pivot for the pendulum).
-    pub centre_of_mass: Vec3,
+    pub centre_of_mass: Vec3<T>,
     /// Inertia tensor about the centre of mass, in the body's frame, kg·m².
-    pub inertia: Mat3,
+    pub inertia: Mat3<T>,
 }
 
 impl Body {
@@ -37,22 +38,22 @@ impl Body {
 }
 
 /// The robot's bodies: shell, yoke (box) and pendulum, with the geometry the
-/// joints and the contact need.
+/// joints and the contact need (`T` as for [`Body`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Bodies {
+pub struct Bodies<T = f64> {
     /// R, the shell's radius, m.
-    pub radius: f64,
+    pub radius: T,
     /// g, m/s².
-    pub gravity: f64,
+    pub gravity: T,
     /// The shell, Ms. A centre-of-mass offset produces an eccentric torque
     /// physically (along ŷ it is the paper's Ξx = Ms·g·|offset| at rest).
-    pub shell: Body,
+    pub shell: Body<T>,
     /// The yoke (the box) on the main shaft: the motor's rotor side.
-    pub yoke: Body,
+    pub yoke: Body<T>,
     /// The pendulum, mp, on the servo joint.
-    pub pendulum: Body,
+    pub pendulum: Body<T>,
     /// The servo pivot in the yoke's frame, m (the paper: at C).
-    pub servo_pivot: Vec3,
+    pub servo_pivot: Vec3<T>,
 }
 
 impl Bodies {
@@ -165,6 +166,49 @@ impl Bodies {
             return Err("`shell_inertia` must be positive definite".into());
         }
         Ok(())
+    }
+}
+
+/// The numbers of a [`Bodies`] in one array (the batch engine gathers them
+/// into lanes): R, g, then each body's mass, centre of mass and inertia
+/// (row by row), then the servo pivot.
+pub const BODIES_LEN: usize = 2 + 3 * 13 + 3;
+
+impl<T: Copy> Bodies<T> {
+    /// The numbers in [`BODIES_LEN`]'s order.
+    pub fn to_flat(&self) -> [T; BODIES_LEN] {
+        let mut out = [self.radius; BODIES_LEN];
+        out[1] = self.gravity;
+        for (b, body) in [&self.shell, &self.yoke, &self.pendulum].iter().enumerate() {
+            let o = 2 + 13 * b;
+            out[o] = body.mass;
+            out[o + 1..o + 4].copy_from_slice(&body.centre_of_mass);
+            for r in 0..3 {
+                out[o + 4 + 3 * r..o + 7 + 3 * r].copy_from_slice(&body.inertia[r]);
+            }
+        }
+        out[41..44].copy_from_slice(&self.servo_pivot);
+        out
+    }
+
+    /// The inverse of [`Bodies::to_flat`].
+    pub fn from_flat(a: &[T; BODIES_LEN]) -> Self {
+        let body = |b: usize| {
+            let o = 2 + 13 * b;
+            Body {
+                mass: a[o],
+                centre_of_mass: [a[o + 1], a[o + 2], a[o + 3]],
+                inertia: core::array::from_fn(|r| core::array::from_fn(|c| a[o + 4 + 3 * r + c])),
+            }
+        };
+        Bodies {
+            radius: a[0],
+            gravity: a[1],
+            shell: body(0),
+            yoke: body(1),
+            pendulum: body(2),
+            servo_pivot: [a[41], a[42], a[43]],
+        }
     }
 }
 

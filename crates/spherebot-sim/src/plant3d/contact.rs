@@ -1,7 +1,8 @@
 //! The floor: rolling without slip, the spin about the vertical, and the
 //! torques the paper lumps into Ξx and Ξy.
 
-use super::geometry::{cross, norm, scale, Vec3, UP};
+use super::geometry::{cross, norm, scale, splat, Vec3, UP};
+use spherebot_core::Lane;
 
 /// What the contact allows about the vertical.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -35,9 +36,30 @@ impl Spin {
 
     /// The couple about the vertical at spin rate `wz`, N·m.
     pub fn couple(&self, wz: f64) -> f64 {
+        self.numbers().couple(wz)
+    }
+
+    /// The spin law as numbers and masks (for [`ContactOf`]).
+    fn numbers(&self) -> SpinOf<f64> {
         match *self {
-            Spin::Coulomb { torque, rate } => -torque * wz / wz.abs().max(rate),
-            _ => 0.0,
+            Spin::Coulomb { torque, rate } => SpinOf {
+                held: false,
+                coulomb: true,
+                torque,
+                rate,
+            },
+            Spin::None => SpinOf {
+                held: true,
+                coulomb: false,
+                torque: 0.0,
+                rate: 1.0,
+            },
+            Spin::Free => SpinOf {
+                held: false,
+                coulomb: false,
+                torque: 0.0,
+                rate: 1.0,
+            },
         }
     }
 }
@@ -92,6 +114,20 @@ impl Contact {
         Ok(())
     }
 
+    /// The contact as numbers and masks, for the equations generic over
+    /// [`Lane`].
+    pub fn numbers(&self) -> ContactOf<f64> {
+        let (opposing, resistance_rate) = match self.rolling_resistance {
+            RollingResistance::Opposing { rate } => (true, rate),
+            RollingResistance::AlongShaft => (false, 1.0),
+        };
+        ContactOf {
+            spin: self.spin.numbers(),
+            opposing,
+            resistance_rate,
+        }
+    }
+
     /// The couple on the shell (world frame) from Ξ = (Ξx, Ξy) and the
     /// spin friction, N·m.
     ///
@@ -101,22 +137,75 @@ impl Contact {
     /// (5). A physical eccentricity is the shell's centre-of-mass offset
     /// instead (see [`super::Bodies`]).
     pub fn disturbance_couple(&self, shaft: Vec3, omega: Vec3, disturbance: [f64; 2]) -> Vec3 {
-        let sh = [shaft[0], shaft[1], 0.0];
+        self.numbers().disturbance_couple(shaft, omega, disturbance)
+    }
+}
+
+/// [`Spin`] as numbers and masks: `held` for [`Spin::None`], `coulomb`
+/// for [`Spin::Coulomb`] with its `torque` and `rate` (neither: free).
+#[derive(Clone, Copy)]
+pub struct SpinOf<T: Lane> {
+    /// ωz held at zero.
+    pub held: T::Mask,
+    /// Torsional Coulomb friction.
+    pub coulomb: T::Mask,
+    /// Its sliding twist torque, N·m.
+    pub torque: T,
+    /// Its regularising rate, rad/s.
+    pub rate: T,
+}
+
+/// A [`Contact`] as numbers and masks: for one robot (`f64`, the masks
+/// `bool`, every choice an `if` as in [`Contact`]'s own methods) or for the
+/// batch engine's lanes (each lane its own floor).
+#[derive(Clone, Copy)]
+pub struct ContactOf<T: Lane> {
+    /// The spin law.
+    pub spin: SpinOf<T>,
+    /// Ξy of the form [`RollingResistance::Opposing`] (else along the shaft).
+    pub opposing: T::Mask,
+    /// Its regularising rate, rad/s.
+    pub resistance_rate: T,
+}
+
+impl<T: Lane> SpinOf<T> {
+    /// [`Spin::couple`].
+    #[inline(always)]
+    pub fn couple(&self, wz: T) -> T {
+        T::choose(
+            self.coulomb,
+            || -self.torque * wz / wz.abs_each().max_each(self.rate),
+            || T::splat(0.0),
+        )
+    }
+}
+
+impl<T: Lane> ContactOf<T> {
+    /// [`Contact::disturbance_couple`].
+    #[inline(always)]
+    pub fn disturbance_couple(
+        &self,
+        shaft: Vec3<T>,
+        omega: Vec3<T>,
+        disturbance: [T; 2],
+    ) -> Vec3<T> {
+        let zero = T::splat(0.0);
+        let sh = [shaft[0], shaft[1], zero];
         let n = norm(sh);
         // A vertical shaft has no horizontal direction: no heading, no couple.
-        let sh = if n > 0.0 {
-            scale(1.0 / n, sh)
-        } else {
-            [0.0; 3]
-        };
-        let eccentric = scale(disturbance[0], cross(sh, UP));
-        let resistance = match self.rolling_resistance {
-            RollingResistance::Opposing { rate } => {
-                let wh = [omega[0], omega[1], 0.0];
-                scale(-disturbance[1] / norm(wh).max(rate), wh)
-            }
-            RollingResistance::AlongShaft => scale(-disturbance[1], sh),
-        };
+        let inverse = T::splat(1.0) / n;
+        let horizontal = n.gt_mask(zero);
+        let sh: Vec3<T> =
+            core::array::from_fn(|i| T::choose(horizontal, || inverse * sh[i], || zero));
+        let eccentric = scale(disturbance[0], cross(sh, splat(UP)));
+        let wh = [omega[0], omega[1], zero];
+        let resistance: Vec3<T> = core::array::from_fn(|i| {
+            T::choose(
+                self.opposing,
+                || (-disturbance[1] / norm(wh).max_each(self.resistance_rate)) * wh[i],
+                || -disturbance[1] * sh[i],
+            )
+        });
         [
             eccentric[0] + resistance[0],
             eccentric[1] + resistance[1],

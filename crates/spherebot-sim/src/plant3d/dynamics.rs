@@ -21,9 +21,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::bodies::{Bodies, Body};
-use super::contact::{Contact, Spin};
+use super::contact::{Contact, ContactOf};
 use super::geometry::*;
 use super::state::{State3d, STATE3D_LEN};
+use spherebot_core::Lane;
 
 /// Number of generalised speeds.
 pub const SPEEDS: usize = 5;
@@ -41,44 +42,59 @@ pub struct Plant3d {
 
 /// Positions and velocities of every frame at one state (world frame).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Frames {
+pub struct Frames<T = f64> {
     /// The shell's rotation matrix.
-    pub shell: Mat3,
+    pub shell: Mat3<T>,
     /// The yoke's rotation matrix, shell · Rot(−ŷ, α).
-    pub yoke: Mat3,
+    pub yoke: Mat3<T>,
     /// The pendulum's rotation matrix, yoke · Rot(x̂, β).
-    pub pendulum: Mat3,
+    pub pendulum: Mat3<T>,
     /// The motor axis a₁ = shell-fixed −ŷ.
-    pub motor_axis: Vec3,
+    pub motor_axis: Vec3<T>,
     /// The servo axis a₂ = yoke-fixed +x̂.
-    pub servo_axis: Vec3,
+    pub servo_axis: Vec3<T>,
     /// The shell's angular velocity ω.
-    pub shell_rate: Vec3,
+    pub shell_rate: Vec3<T>,
     /// The yoke's angular velocity ω + α̇a₁.
-    pub yoke_rate: Vec3,
+    pub yoke_rate: Vec3<T>,
     /// The pendulum's angular velocity ω + α̇a₁ + β̇a₂.
-    pub pendulum_rate: Vec3,
+    pub pendulum_rate: Vec3<T>,
     /// The centre's velocity v_C = ω × Rẑ.
-    pub centre_velocity: Vec3,
+    pub centre_velocity: Vec3<T>,
     /// Shell centre of mass − C.
-    pub shell_offset: Vec3,
+    pub shell_offset: Vec3<T>,
     /// Yoke centre of mass − C.
-    pub yoke_offset: Vec3,
+    pub yoke_offset: Vec3<T>,
     /// Servo pivot − C.
-    pub pivot_offset: Vec3,
+    pub pivot_offset: Vec3<T>,
     /// Pendulum centre of mass − servo pivot.
-    pub pendulum_offset: Vec3,
+    pub pendulum_offset: Vec3<T>,
 }
 
 /// One body's share of the equations: partial velocities and bias accelerations.
-struct Share<'a> {
-    body: &'a Body,
-    rotation: &'a Mat3,
-    rate: Vec3,
-    lin: [Vec3; SPEEDS],
-    ang: [Vec3; SPEEDS],
-    lin_bias: Vec3,
-    ang_bias: Vec3,
+struct Share<'a, T> {
+    body: &'a Body<T>,
+    rotation: &'a Mat3<T>,
+    rate: Vec3<T>,
+    lin: [Vec3<T>; SPEEDS],
+    ang: [Vec3<T>; SPEEDS],
+    lin_bias: Vec3<T>,
+    ang_bias: Vec3<T>,
+}
+
+/// The 3D plant's equations on numbers of type `T`: `f64` for one robot
+/// ([`Plant3d`]'s methods call these), a lane type for the batch engine's
+/// eight robots at once, each lane its own bodies and floor. The same
+/// operations in the same order for either, so a lane is the scalar
+/// plant up to its transcendentals (`sin`, `cos`, `atan2`).
+#[derive(Clone, Copy)]
+pub struct Kane<'a, T: Lane> {
+    /// The bodies.
+    pub bodies: &'a Bodies<T>,
+    /// The floor.
+    pub contact: ContactOf<T>,
+    /// Viscous joint friction (motor, servo), N·m·s/rad.
+    pub joint_friction: [T; 2],
 }
 
 impl Plant3d {
@@ -106,32 +122,19 @@ impl Plant3d {
         Ok(())
     }
 
+    /// The generic equations of this plant on `f64`.
+    #[inline(always)]
+    pub fn kane(&self) -> Kane<'_, f64> {
+        Kane {
+            bodies: &self.bodies,
+            contact: self.contact.numbers(),
+            joint_friction: self.joint_friction,
+        }
+    }
+
     /// The frames and velocities at `s`.
     pub fn frames(&self, s: &State3d) -> Frames {
-        let b = &self.bodies;
-        let shell = quat_to_mat(s.shell);
-        let yoke = mat_mul(&shell, &rot_neg_y(s.motor));
-        let pendulum = mat_mul(&yoke, &rot_x(s.servo));
-        let motor_axis = scale(-1.0, column(&shell, 1));
-        let servo_axis = column(&yoke, 0);
-        let w = s.omega;
-        let yoke_rate = add(w, scale(s.motor_rate, motor_axis));
-        let pendulum_rate = add(yoke_rate, scale(s.servo_rate, servo_axis));
-        Frames {
-            shell,
-            yoke,
-            pendulum,
-            motor_axis,
-            servo_axis,
-            shell_rate: w,
-            yoke_rate,
-            pendulum_rate,
-            centre_velocity: [b.radius * w[1], -b.radius * w[0], 0.0],
-            shell_offset: mat_vec(&shell, b.shell.centre_of_mass),
-            yoke_offset: mat_vec(&yoke, b.yoke.centre_of_mass),
-            pivot_offset: mat_vec(&yoke, b.servo_pivot),
-            pendulum_offset: mat_vec(&pendulum, b.pendulum.centre_of_mass),
-        }
+        self.kane().frames(s)
     }
 
     /// The mass matrix M and the right-hand side f of M u̇ = f at `s`, with
@@ -142,111 +145,7 @@ impl Plant3d {
         torque: [f64; 2],
         disturbance: [f64; 2],
     ) -> ([[f64; SPEEDS]; SPEEDS], [f64; SPEEDS]) {
-        let fr = self.frames(s);
-        let r = self.bodies.radius;
-        // ∂v_C/∂u: e_k × Rẑ.
-        let vc = [[0.0, -r, 0.0], [r, 0.0, 0.0], [0.0; 3], [0.0; 3], [0.0; 3]];
-        let ex = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        let z = [0.0; 3];
-        let ang_shell = [ex[0], ex[1], ex[2], z, z];
-        let ang_yoke = [ex[0], ex[1], ex[2], fr.motor_axis, z];
-        let ang_pend = [ex[0], ex[1], ex[2], fr.motor_axis, fr.servo_axis];
-        let lin = |ang: &[Vec3; SPEEDS], d: Vec3| -> [Vec3; SPEEDS] {
-            core::array::from_fn(|k| add(vc[k], cross(ang[k], d)))
-        };
-        let w = fr.shell_rate;
-        let wy = fr.yoke_rate;
-        let wp = fr.pendulum_rate;
-        // Bias angular accelerations: the joint axes turn with their bodies.
-        let eps_y = scale(s.motor_rate, cross(w, fr.motor_axis));
-        let eps_p = add(eps_y, scale(s.servo_rate, cross(wy, fr.servo_axis)));
-        let centripetal = |o: Vec3, d: Vec3| cross(o, cross(o, d));
-        let d_s = fr.shell_offset;
-        let d_y = fr.yoke_offset;
-        let d_v = fr.pivot_offset;
-        let d_pc = fr.pendulum_offset;
-        let lin_pend: [Vec3; SPEEDS] = core::array::from_fn(|k| {
-            add(
-                add(vc[k], cross(ang_yoke[k], d_v)),
-                cross(ang_pend[k], d_pc),
-            )
-        });
-        let shares = [
-            Share {
-                body: &self.bodies.shell,
-                rotation: &fr.shell,
-                rate: w,
-                lin: lin(&ang_shell, d_s),
-                ang: ang_shell,
-                lin_bias: centripetal(w, d_s),
-                ang_bias: [0.0; 3],
-            },
-            Share {
-                body: &self.bodies.yoke,
-                rotation: &fr.yoke,
-                rate: wy,
-                lin: lin(&ang_yoke, d_y),
-                ang: ang_yoke,
-                lin_bias: add(cross(eps_y, d_y), centripetal(wy, d_y)),
-                ang_bias: eps_y,
-            },
-            Share {
-                body: &self.bodies.pendulum,
-                rotation: &fr.pendulum,
-                rate: wp,
-                lin: lin_pend,
-                ang: ang_pend,
-                lin_bias: add(
-                    add(cross(eps_y, d_v), centripetal(wy, d_v)),
-                    add(cross(eps_p, d_pc), centripetal(wp, d_pc)),
-                ),
-                ang_bias: eps_p,
-            },
-        ];
-        let g = self.bodies.gravity;
-        let mut m = [[0.0; SPEEDS]; SPEEDS];
-        let mut f = [0.0; SPEEDS];
-        for sh in &shares {
-            let mass = sh.body.mass;
-            let inertia = rotate_tensor(sh.rotation, &sh.body.inertia);
-            let force = sub([0.0, 0.0, -mass * g], scale(mass, sh.lin_bias));
-            let iw = mat_vec(&inertia, sh.rate);
-            let torque = scale(
-                -1.0,
-                add(mat_vec(&inertia, sh.ang_bias), cross(sh.rate, iw)),
-            );
-            let i_ang: [Vec3; SPEEDS] = core::array::from_fn(|l| mat_vec(&inertia, sh.ang[l]));
-            for k in 0..SPEEDS {
-                f[k] += dot(sh.lin[k], force) + dot(sh.ang[k], torque);
-                for l in k..SPEEDS {
-                    m[k][l] += mass * dot(sh.lin[k], sh.lin[l]) + dot(sh.ang[k], i_ang[l]);
-                }
-            }
-        }
-        // Couples on the shell (partial angular velocities e_k), joint torques.
-        let couple = self
-            .contact
-            .disturbance_couple(scale(-1.0, fr.motor_axis), w, disturbance);
-        f[0] += couple[0];
-        f[1] += couple[1];
-        f[2] += couple[2];
-        f[3] += torque[1] - self.joint_friction[0] * s.motor_rate;
-        f[4] += torque[0] - self.joint_friction[1] * s.servo_rate;
-        for k in 0..SPEEDS {
-            for l in 0..k {
-                m[k][l] = m[l][k];
-            }
-        }
-        if self.contact.spin == Spin::None {
-            // ωz held at zero: its equation is replaced by ω̇z = 0.
-            for k in 0..SPEEDS {
-                m[2][k] = 0.0;
-                m[k][2] = 0.0;
-            }
-            m[2][2] = 1.0;
-            f[2] = 0.0;
-        }
-        (m, f)
+        self.kane().equations(s, torque, disturbance)
     }
 
     /// u̇ = (ω̇, α̈, β̈) at `s`; NaN when the mass matrix is singular (a
@@ -257,8 +156,7 @@ impl Plant3d {
         torque: [f64; 2],
         disturbance: [f64; 2],
     ) -> [f64; SPEEDS] {
-        let (m, f) = self.equations(s, torque, disturbance);
-        solve_spd(m, f).unwrap_or([f64::NAN; SPEEDS])
+        self.kane().accelerations(s, torque, disturbance)
     }
 
     /// The time derivative of the integrator's vector (see [`State3d::to_array`]).
@@ -268,29 +166,7 @@ impl Plant3d {
         torque: [f64; 2],
         disturbance: [f64; 2],
     ) -> [f64; STATE3D_LEN] {
-        let mut s = State3d::from_array(x);
-        // RK4's stages leave the unit sphere by O(h²); the geometry takes the
-        // rotation the stage quaternion stands for, the kinematics its rate.
-        let q = s.shell;
-        s.shell = quat_normalize(q);
-        let ud = self.accelerations(&s, torque, disturbance);
-        let r = self.bodies.radius;
-        let qd = quat_rate(q, s.omega);
-        [
-            r * s.omega[1],
-            -r * s.omega[0],
-            qd[0],
-            qd[1],
-            qd[2],
-            qd[3],
-            s.motor_rate,
-            s.servo_rate,
-            ud[0],
-            ud[1],
-            ud[2],
-            ud[3],
-            ud[4],
-        ]
+        self.kane().derivative(x, torque, disturbance)
     }
 
     /// One classical RK4 step of `h` with the torques and disturbances held,
@@ -392,41 +268,243 @@ impl Plant3d {
     }
 }
 
+impl<T: Lane> Kane<'_, T> {
+    /// The frames and velocities at `s`.
+    pub fn frames(&self, s: &State3d<T>) -> Frames<T> {
+        let b = self.bodies;
+        let zero = T::splat(0.0);
+        let shell = quat_to_mat(s.shell);
+        let yoke = mat_mul(&shell, &rot_neg_y(s.motor));
+        let pendulum = mat_mul(&yoke, &rot_x(s.servo));
+        let motor_axis = scale(T::splat(-1.0), column(&shell, 1));
+        let servo_axis = column(&yoke, 0);
+        let w = s.omega;
+        let yoke_rate = add(w, scale(s.motor_rate, motor_axis));
+        let pendulum_rate = add(yoke_rate, scale(s.servo_rate, servo_axis));
+        Frames {
+            shell,
+            yoke,
+            pendulum,
+            motor_axis,
+            servo_axis,
+            shell_rate: w,
+            yoke_rate,
+            pendulum_rate,
+            centre_velocity: [b.radius * w[1], -b.radius * w[0], zero],
+            shell_offset: mat_vec(&shell, b.shell.centre_of_mass),
+            yoke_offset: mat_vec(&yoke, b.yoke.centre_of_mass),
+            pivot_offset: mat_vec(&yoke, b.servo_pivot),
+            pendulum_offset: mat_vec(&pendulum, b.pendulum.centre_of_mass),
+        }
+    }
+
+    /// The mass matrix M and the right-hand side f of M u̇ = f at `s`, with
+    /// `torque` = (τx servo, τy motor) and `disturbance` = (Ξx, Ξy).
+    pub fn equations(
+        &self,
+        s: &State3d<T>,
+        torque: [T; 2],
+        disturbance: [T; 2],
+    ) -> ([[T; SPEEDS]; SPEEDS], [T; SPEEDS]) {
+        let fr = self.frames(s);
+        let r = self.bodies.radius;
+        // ∂v_C/∂u: e_k × Rẑ.
+        let (zero, one) = (T::splat(0.0), T::splat(1.0));
+        let z = [zero; 3];
+        let vc = [[zero, -r, zero], [r, zero, zero], z, z, z];
+        let ex = [[one, zero, zero], [zero, one, zero], [zero, zero, one]];
+        let ang_shell = [ex[0], ex[1], ex[2], z, z];
+        let ang_yoke = [ex[0], ex[1], ex[2], fr.motor_axis, z];
+        let ang_pend = [ex[0], ex[1], ex[2], fr.motor_axis, fr.servo_axis];
+        let lin = |ang: &[Vec3<T>; SPEEDS], d: Vec3<T>| -> [Vec3<T>; SPEEDS] {
+            core::array::from_fn(|k| add(vc[k], cross(ang[k], d)))
+        };
+        let w = fr.shell_rate;
+        let wy = fr.yoke_rate;
+        let wp = fr.pendulum_rate;
+        // Bias angular accelerations: the joint axes turn with their bodies.
+        let eps_y = scale(s.motor_rate, cross(w, fr.motor_axis));
+        let eps_p = add(eps_y, scale(s.servo_rate, cross(wy, fr.servo_axis)));
+        let centripetal = |o: Vec3<T>, d: Vec3<T>| cross(o, cross(o, d));
+        let d_s = fr.shell_offset;
+        let d_y = fr.yoke_offset;
+        let d_v = fr.pivot_offset;
+        let d_pc = fr.pendulum_offset;
+        let lin_pend: [Vec3<T>; SPEEDS] = core::array::from_fn(|k| {
+            add(
+                add(vc[k], cross(ang_yoke[k], d_v)),
+                cross(ang_pend[k], d_pc),
+            )
+        });
+        let shares = [
+            Share {
+                body: &self.bodies.shell,
+                rotation: &fr.shell,
+                rate: w,
+                lin: lin(&ang_shell, d_s),
+                ang: ang_shell,
+                lin_bias: centripetal(w, d_s),
+                ang_bias: z,
+            },
+            Share {
+                body: &self.bodies.yoke,
+                rotation: &fr.yoke,
+                rate: wy,
+                lin: lin(&ang_yoke, d_y),
+                ang: ang_yoke,
+                lin_bias: add(cross(eps_y, d_y), centripetal(wy, d_y)),
+                ang_bias: eps_y,
+            },
+            Share {
+                body: &self.bodies.pendulum,
+                rotation: &fr.pendulum,
+                rate: wp,
+                lin: lin_pend,
+                ang: ang_pend,
+                lin_bias: add(
+                    add(cross(eps_y, d_v), centripetal(wy, d_v)),
+                    add(cross(eps_p, d_pc), centripetal(wp, d_pc)),
+                ),
+                ang_bias: eps_p,
+            },
+        ];
+        let g = self.bodies.gravity;
+        let mut m = [[zero; SPEEDS]; SPEEDS];
+        let mut f = [zero; SPEEDS];
+        for sh in &shares {
+            let mass = sh.body.mass;
+            let inertia = rotate_tensor(sh.rotation, &sh.body.inertia);
+            let force = sub([zero, zero, -mass * g], scale(mass, sh.lin_bias));
+            let iw = mat_vec(&inertia, sh.rate);
+            let torque = scale(
+                T::splat(-1.0),
+                add(mat_vec(&inertia, sh.ang_bias), cross(sh.rate, iw)),
+            );
+            let i_ang: [Vec3<T>; SPEEDS] = core::array::from_fn(|l| mat_vec(&inertia, sh.ang[l]));
+            for k in 0..SPEEDS {
+                f[k] = f[k] + (dot(sh.lin[k], force) + dot(sh.ang[k], torque));
+                for l in k..SPEEDS {
+                    m[k][l] =
+                        m[k][l] + (mass * dot(sh.lin[k], sh.lin[l]) + dot(sh.ang[k], i_ang[l]));
+                }
+            }
+        }
+        // Couples on the shell (partial angular velocities e_k), joint torques.
+        let couple =
+            self.contact
+                .disturbance_couple(scale(T::splat(-1.0), fr.motor_axis), w, disturbance);
+        f[0] = f[0] + couple[0];
+        f[1] = f[1] + couple[1];
+        f[2] = f[2] + couple[2];
+        f[3] = f[3] + (torque[1] - self.joint_friction[0] * s.motor_rate);
+        f[4] = f[4] + (torque[0] - self.joint_friction[1] * s.servo_rate);
+        for k in 0..SPEEDS {
+            for l in 0..k {
+                m[k][l] = m[l][k];
+            }
+        }
+        let held = self.contact.spin.held;
+        if T::any(held) {
+            // ωz held at zero: its equation is replaced by ω̇z = 0.
+            for k in 0..SPEEDS {
+                m[2][k] = T::select(held, zero, m[2][k]);
+                m[k][2] = T::select(held, zero, m[k][2]);
+            }
+            m[2][2] = T::select(held, one, m[2][2]);
+            f[2] = T::select(held, zero, f[2]);
+        }
+        (m, f)
+    }
+
+    /// u̇ = (ω̇, α̈, β̈) at `s`; NaN when the mass matrix is singular (a
+    /// massless yoke with the pendulum along the shaft).
+    pub fn accelerations(
+        &self,
+        s: &State3d<T>,
+        torque: [T; 2],
+        disturbance: [T; 2],
+    ) -> [T; SPEEDS] {
+        let (m, f) = self.equations(s, torque, disturbance);
+        let (u, bad) = cholesky_solve(m, f);
+        u.map(|v| T::select(bad, T::splat(f64::NAN), v))
+    }
+
+    /// The time derivative of the integrator's vector (see [`State3d::to_array`]).
+    pub fn derivative(
+        &self,
+        x: &[T; STATE3D_LEN],
+        torque: [T; 2],
+        disturbance: [T; 2],
+    ) -> [T; STATE3D_LEN] {
+        let mut s = State3d::from_array(x);
+        // RK4's stages leave the unit sphere by O(h²); the geometry takes the
+        // rotation the stage quaternion stands for, the kinematics its rate.
+        let q = s.shell;
+        s.shell = quat_normalize(q);
+        let ud = self.accelerations(&s, torque, disturbance);
+        let r = self.bodies.radius;
+        let qd = quat_rate(q, s.omega);
+        [
+            r * s.omega[1],
+            -r * s.omega[0],
+            qd[0],
+            qd[1],
+            qd[2],
+            qd[3],
+            s.motor_rate,
+            s.servo_rate,
+            ud[0],
+            ud[1],
+            ud[2],
+            ud[3],
+            ud[4],
+        ]
+    }
+}
+
 /// Solves M u = f for a symmetric positive-definite 5×5 M by Cholesky
 /// (M = LLᵀ); `None` when M is not positive definite.
 pub fn solve_spd(m: [[f64; SPEEDS]; SPEEDS], f: [f64; SPEEDS]) -> Option<[f64; SPEEDS]> {
-    let mut l = [[0.0; SPEEDS]; SPEEDS];
+    let (u, bad) = cholesky_solve(m, f);
+    (!bad).then_some(u)
+}
+
+/// [`solve_spd`] per lane: u, and the mask of the lanes whose M is not
+/// positive definite (their u is meaningless).
+#[inline(always)]
+fn cholesky_solve<T: Lane>(m: [[T; SPEEDS]; SPEEDS], f: [T; SPEEDS]) -> ([T; SPEEDS], T::Mask) {
+    let zero = T::splat(0.0);
+    let mut bad = zero.lt_mask(zero);
+    let mut l = [[zero; SPEEDS]; SPEEDS];
     for i in 0..SPEEDS {
         for j in 0..=i {
             let mut s = m[i][j];
             for k in 0..j {
-                s -= l[i][k] * l[j][k];
+                s = s - l[i][k] * l[j][k];
             }
             if i == j {
-                if s.is_nan() || s <= 0.0 {
-                    return None;
-                }
-                l[i][i] = s.sqrt();
+                bad = bad | s.nan_mask() | s.le_mask(zero);
+                l[i][i] = s.sqrt_each();
             } else {
                 l[i][j] = s / l[j][j];
             }
         }
     }
-    let mut y = [0.0; SPEEDS];
+    let mut y = [zero; SPEEDS];
     for i in 0..SPEEDS {
         let mut s = f[i];
         for k in 0..i {
-            s -= l[i][k] * y[k];
+            s = s - l[i][k] * y[k];
         }
         y[i] = s / l[i][i];
     }
-    let mut u = [0.0; SPEEDS];
+    let mut u = [zero; SPEEDS];
     for i in (0..SPEEDS).rev() {
         let mut s = y[i];
         for k in i + 1..SPEEDS {
-            s -= l[k][i] * u[k];
+            s = s - l[k][i] * u[k];
         }
         u[i] = s / l[i][i];
     }
-    Some(u)
+    (u, bad)
 }

@@ -30,8 +30,8 @@ pub mod geometry;
 mod observation;
 mod state;
 
-pub use bodies::{Bodies, Body};
-pub use contact::{Contact, RollingResistance, Spin};
-pub use dynamics::{solve_spd, Frames, Plant3d, SPEEDS};
+pub use bodies::{Bodies, Body, BODIES_LEN};
+pub use contact::{Contact, ContactOf, RollingResistance, Spin, SpinOf};
+pub use dynamics::{solve_spd, Frames, Kane, Plant3d, SPEEDS};
 pub use observation::{Encoders, ImuReading, ShaftAttitude};
 pub use state::{State3d, STATE3D_LEN};

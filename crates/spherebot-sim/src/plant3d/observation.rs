@@ -8,24 +8,24 @@
 //! their rates. For pure fore/aft or pure sideways motion these are exactly
 //! the angles of (5)/(11).
 
-use super::dynamics::{Frames, Plant3d};
+use super::dynamics::{Frames, Kane, Plant3d};
 use super::geometry::*;
 use super::state::State3d;
-use spherebot_core::State;
+use spherebot_core::{Lane, State};
 
 /// The attitude of the main shaft: what an attitude filter on the box yields.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ShaftAttitude {
+pub struct ShaftAttitude<T = f64> {
     /// λ, the shaft's tilt out of the horizontal (positive: the left end
     /// down, as φ > 0 rolls it), rad.
-    pub tilt: f64,
+    pub tilt: T,
     /// λ̇, rad/s.
-    pub tilt_rate: f64,
+    pub tilt_rate: T,
     /// ψ, the heading: the direction ⟂ the shaft's horizontal projection,
     /// from +x towards +y, rad.
-    pub heading: f64,
+    pub heading: T,
     /// ψ̇, rad/s.
-    pub heading_rate: f64,
+    pub heading_rate: T,
 }
 
 /// What an IMU fixed to the box (the yoke) reads.
@@ -56,25 +56,26 @@ pub struct Encoders {
 
 /// The angle of a projection from the vertical and its rate: atan2(a, −z)
 /// for a rod direction with components a (x or y) and z, and rates ȧ, ż.
-#[inline]
-fn projected_angle(a: f64, z: f64, ad: f64, zd: f64) -> (f64, f64) {
-    let angle = a.atan2(-z);
+#[inline(always)]
+fn projected_angle<T: Lane>(a: T, z: T, ad: T, zd: T) -> (T, T) {
+    let angle = a.atan2_each(-z);
     let rate = (zd * a - ad * z) / (a * a + z * z);
     (angle, rate)
 }
 
-impl Plant3d {
-    /// The pendulum rod's direction (pivot → mass, the pendulum's −ẑ) and its rate.
-    fn rod(fr: &Frames) -> (Vec3, Vec3) {
-        let rod = scale(-1.0, column(&fr.pendulum, 2));
-        (rod, cross(fr.pendulum_rate, rod))
-    }
+/// The pendulum rod's direction (pivot → mass, the pendulum's −ẑ) and its rate.
+#[inline(always)]
+fn rod<T: Lane>(fr: &Frames<T>) -> (Vec3<T>, Vec3<T>) {
+    let rod = scale(T::splat(-1.0), column(&fr.pendulum, 2));
+    (rod, cross(fr.pendulum_rate, rod))
+}
 
-    /// x1..x8 in the world-frame definitions (module docs).
-    pub fn paper_state(&self, s: &State3d) -> State<f64> {
-        let fr = self.frames(s);
+impl<T: Lane> Kane<'_, T> {
+    /// [`Plant3d::paper_state`] from the frames at `s`.
+    #[inline(always)]
+    pub fn paper_state_from(&self, s: &State3d<T>, fr: &Frames<T>) -> [T; 8] {
         let r = self.bodies.radius;
-        let (rod, rod_rate) = Self::rod(&fr);
+        let (rod, rod_rate) = rod(fr);
         let (zeta, zeta_rate) = projected_angle(rod[1], rod[2], rod_rate[1], rod_rate[2]);
         let (gamma, gamma_rate) = projected_angle(rod[0], rod[2], rod_rate[0], rod_rate[2]);
         [
@@ -89,18 +90,32 @@ impl Plant3d {
         ]
     }
 
-    /// The shaft's tilt and heading with rates.
-    pub fn shaft_attitude(&self, s: &State3d) -> ShaftAttitude {
-        let fr = self.frames(s);
+    /// [`Plant3d::shaft_attitude`] from the frames at `s`.
+    #[inline(always)]
+    pub fn shaft_attitude_from(&self, s: &State3d<T>, fr: &Frames<T>) -> ShaftAttitude<T> {
         let shaft = column(&fr.shell, 1);
         let sd = cross(s.omega, shaft);
-        let horizontal = (shaft[0] * shaft[0] + shaft[1] * shaft[1]).sqrt();
+        let horizontal = (shaft[0] * shaft[0] + shaft[1] * shaft[1]).sqrt_each();
         ShaftAttitude {
-            tilt: (-shaft[2]).atan2(horizontal),
+            tilt: (-shaft[2]).atan2_each(horizontal),
             tilt_rate: -sd[2] / horizontal,
-            heading: (-shaft[0]).atan2(shaft[1]),
+            heading: (-shaft[0]).atan2_each(shaft[1]),
             heading_rate: (shaft[0] * sd[1] - sd[0] * shaft[1]) / (horizontal * horizontal),
         }
+    }
+}
+
+impl Plant3d {
+    /// x1..x8 in the world-frame definitions (module docs).
+    pub fn paper_state(&self, s: &State3d) -> State<f64> {
+        let k = self.kane();
+        k.paper_state_from(s, &k.frames(s))
+    }
+
+    /// The shaft's tilt and heading with rates.
+    pub fn shaft_attitude(&self, s: &State3d) -> ShaftAttitude {
+        let k = self.kane();
+        k.shaft_attitude_from(s, &k.frames(s))
     }
 
     /// The box's pitch σ about the shaft: the angle of the box's −ẑ from the
@@ -188,7 +203,7 @@ impl Plant3d {
         let fr = self.frames(s);
         let att = self.shaft_attitude(s);
         let (sin, cos) = att.heading.sin_cos();
-        let (rod, rod_rate) = Self::rod(&fr);
+        let (rod, rod_rate) = rod(&fr);
         // Rz(−ψ) r and its rate, the frame turning at ψ̇ about ẑ.
         let rot = |v: Vec3| [cos * v[0] + sin * v[1], -sin * v[0] + cos * v[1], v[2]];
         let r = rot(rod);

@@ -1,6 +1,7 @@
 //! The 3D plant's state: 13 numbers.
 
 use super::geometry::{Quat, Vec3, IDENTITY};
+use spherebot_core::Lane;
 
 /// Number of numbers in a [`State3d`] as integrated.
 pub const STATE3D_LEN: usize = 13;
@@ -11,22 +12,24 @@ pub const STATE3D_LEN: usize = 13;
 /// velocity in the world frame, then the two joint rates. Rolling without
 /// slip makes the centre's velocity v_C = ω × R·ẑ, so C's position is a
 /// configuration coordinate with no speed of its own.
+///
+/// `T` is `f64` for one robot, a lane type for the batch engine's eight.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct State3d {
+pub struct State3d<T = f64> {
     /// (x, y) of the shell's centre C on the floor, m.
-    pub centre: [f64; 2],
+    pub centre: [T; 2],
     /// The shell's orientation (body → world), a unit quaternion (w, x, y, z).
-    pub shell: Quat,
+    pub shell: Quat<T>,
     /// α, the motor angle: the yoke relative to the shell about shell-fixed −ŷ, rad.
-    pub motor: f64,
+    pub motor: T,
     /// β, the servo angle: the pendulum relative to the yoke about yoke-fixed +x̂, rad.
-    pub servo: f64,
+    pub servo: T,
     /// ω, the shell's angular velocity in the world frame, rad/s.
-    pub omega: Vec3,
+    pub omega: Vec3<T>,
     /// α̇, rad/s.
-    pub motor_rate: f64,
+    pub motor_rate: T,
     /// β̇, rad/s.
-    pub servo_rate: f64,
+    pub servo_rate: T,
 }
 
 impl State3d {
@@ -41,9 +44,16 @@ impl State3d {
         servo_rate: 0.0,
     };
 
+    /// `true` when every number is finite.
+    pub fn is_finite(&self) -> bool {
+        self.to_array().iter().all(|v| v.is_finite())
+    }
+}
+
+impl<T: Lane> State3d<T> {
     /// The state as the integrator's vector:
     /// (Cx, Cy, qw, qx, qy, qz, α, β, ωx, ωy, ωz, α̇, β̇).
-    pub fn to_array(&self) -> [f64; STATE3D_LEN] {
+    pub fn to_array(&self) -> [T; STATE3D_LEN] {
         let q = self.shell;
         let w = self.omega;
         [
@@ -64,7 +74,7 @@ impl State3d {
     }
 
     /// The inverse of [`State3d::to_array`].
-    pub fn from_array(a: &[f64; STATE3D_LEN]) -> Self {
+    pub fn from_array(a: &[T; STATE3D_LEN]) -> Self {
         Self {
             centre: [a[0], a[1]],
             shell: [a[2], a[3], a[4], a[5]],
@@ -77,7 +87,7 @@ impl State3d {
     }
 
     /// The generalised speeds u = (ωx, ωy, ωz, α̇, β̇).
-    pub fn speeds(&self) -> [f64; 5] {
+    pub fn speeds(&self) -> [T; 5] {
         [
             self.omega[0],
             self.omega[1],
@@ -85,10 +95,5 @@ impl State3d {
             self.motor_rate,
             self.servo_rate,
         ]
-    }
-
-    /// `true` when every number is finite.
-    pub fn is_finite(&self) -> bool {
-        self.to_array().iter().all(|v| v.is_finite())
     }
 }

@@ -209,6 +209,8 @@ pub struct ThreeD {
     x: State<f64>,
     /// The heading unwrapped: continuous from the start, counting turns.
     heading: f64,
+    /// The shaft's tilt at the current state.
+    tilt: f64,
 }
 
 impl ThreeD {
@@ -220,14 +222,15 @@ impl ThreeD {
         robot: spherebot_core::RobotParams<f64>,
     ) -> Self {
         let x = plant.paper_state(&state);
-        let heading = plant.shaft_attitude(&state).heading;
+        let attitude = plant.shaft_attitude(&state);
         Self {
             plant,
             state,
             observe,
             mass: spherebot_core::model::MassProperties::of(&robot),
             x,
-            heading,
+            heading: attitude.heading,
+            tilt: attitude.tilt,
         }
     }
 }
@@ -269,11 +272,10 @@ impl RunPlant for ThreeD {
         r * (w[1] * c - w[0] * s)
     }
     fn pose(&self) -> Option<Pose> {
-        let att = self.plant.shaft_attitude(&self.state);
         Some(Pose {
             position: self.state.centre,
             heading: self.heading,
-            tilt: att.tilt,
+            tilt: self.tilt,
         })
     }
     fn advance(
@@ -285,12 +287,16 @@ impl RunPlant for ThreeD {
         xi: &dyn Fn(f64) -> [f64; 2],
     ) -> Option<Cause> {
         self.state = self.plant.step_varying(&self.state, t, h, torque, xi);
+        // x1..x8 and the shaft's attitude from one evaluation of the frames.
+        let kane = self.plant.kane();
+        let frames = kane.frames(&self.state);
         // A non-finite 3D state (a singular mass matrix) gives non-finite x.
-        self.x = self.plant.paper_state(&self.state);
+        self.x = kane.paper_state_from(&self.state, &frames);
+        let attitude = kane.shaft_attitude_from(&self.state, &frames);
+        self.tilt = attitude.tilt;
         // One step turns the heading by far less than π: the wrapped
         // difference is the turn.
-        let wrapped = self.plant.shaft_attitude(&self.state).heading;
-        self.heading += wrap_angle(wrapped - self.heading);
+        self.heading += wrap_angle(attitude.heading - self.heading);
         bad_state(&self.x)
     }
 }
