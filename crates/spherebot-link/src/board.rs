@@ -3,11 +3,12 @@
 //! the control period, the link timeout, the serial rate, and the scalings
 //! of the sensors and actuators.
 //!
-//! The sensor and actuator scalings below are this first version's
-//! **stand-ins** (docs/FIRMWARE.md): the MPU6050's accelerometer words carry
-//! angles and its gyro words rates, mapped straight to states, and the PWM
-//! duty is proportional to the torque. A later state estimator and actuator
-//! model replace them.
+//! The sensor and actuator scalings marked "stand-in" below are the test
+//! images' only (feature `test-stand-in`, docs/FIRMWARE.md): there the
+//! MPU6050's accelerometer words carry angles and its gyro words rates,
+//! mapped straight to states, and the PWM duty is proportional to the
+//! torque. The images a builder flashes run the state estimate and the
+//! actuator inverses of spherebot-core instead.
 
 /// Control period T of the firmware's loop, ms (100 Hz: UESMC's update
 /// takes up to 4 ms on the ATmega328P, docs/EMBEDDED.md).

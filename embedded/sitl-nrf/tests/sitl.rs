@@ -146,14 +146,15 @@ fn reports_its_calibration() {
     assert_eq!(c.restarts, 0);
 }
 
-/// From switch-on the loop closes and stays running (no fault) with the
-/// speed within section 4's bound after 6 s (max |e6| ≤ 0.5 rad/s); the
-/// lean's bound (|x1(20)| ≤ 5e-3) is not met, by the host's chain either
-/// (docs/FIRMWARE.md): the image's x1(20) is checked against the host's.
+/// From switch-on the loop closes and stays running (no fault) within
+/// section 4's bounds: the speed after 6 s (max |e6| ≤ 0.5 rad/s) and the
+/// lean at 20 s (|x1(20)| ≤ 5e-3 rad; 3.44e-3 with the robust preset,
+/// docs/FIRMWARE.md).
 #[test]
-fn runs_the_chain_from_switch_on_within_the_speed_bound() {
+fn runs_the_chain_from_switch_on_within_section_4s_bounds() {
     let r = full();
     let m = &r.metrics;
+    assert!(m.x1_final.abs() <= 5e-3, "x1(20) = {}", m.x1_final);
     assert_eq!(m.diverged, spherebot_sim::metrics::DivergedField::No(false));
     let e6 = m.max_abs_e6_after_6s.unwrap();
     assert!(e6 <= 0.5, "max |e6| after 6 s = {e6}");
