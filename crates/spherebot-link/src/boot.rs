@@ -28,7 +28,7 @@
 //! in one 10 ms period at 115 200 baud (87 + 18 = 105 of the 115 bytes).
 
 use crate::board::PERIOD_MS;
-use crate::frame::{FrameError, Message, Reader, Writer, FRAME_OVERHEAD, MAX_PAYLOAD};
+use crate::frame::{fixed_payload, FrameError, Message, Writer, FRAME_OVERHEAD, MAX_PAYLOAD};
 
 /// Kind byte of a [`Boot`] frame.
 pub const KIND_BOOT: u8 = 0x82;
@@ -298,17 +298,8 @@ impl Message for Boot {
     }
 
     fn read_payload(kind: u8, payload: &[u8]) -> Result<Self, FrameError> {
-        if kind != KIND_BOOT {
-            return Err(FrameError::UnknownKind(kind));
-        }
-        if payload.len() != BOOT_PAYLOAD {
-            return Err(FrameError::BadLength {
-                kind,
-                len: payload.len(),
-            });
-        }
         let bad = FrameError::BadField { kind };
-        let mut r = Reader::new(payload);
+        let mut r = fixed_payload(kind, KIND_BOOT, payload, BOOT_PAYLOAD)?;
         let link_version = r.u8();
         let board = BoardId::from_u8(r.u8()).ok_or(bad)?;
         let controller = ControllerId::from_u8(r.u8()).ok_or(bad)?;

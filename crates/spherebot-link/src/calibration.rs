@@ -11,7 +11,7 @@
 //! LSB at ±250 °/s. Frame: 18 bytes, which fits beside a telemetry frame in
 //! one period (as the boot frame; never both in one period).
 
-use crate::frame::{FrameError, Message, Reader, Writer, FRAME_OVERHEAD, MAX_PAYLOAD};
+use crate::frame::{fixed_payload, FrameError, Message, Writer, FRAME_OVERHEAD, MAX_PAYLOAD};
 
 /// Kind byte of a [`Calibration`] frame.
 pub const KIND_CALIBRATION: u8 = 0x83;
@@ -58,16 +58,7 @@ impl Message for Calibration {
     }
 
     fn read_payload(kind: u8, payload: &[u8]) -> Result<Self, FrameError> {
-        if kind != KIND_CALIBRATION {
-            return Err(FrameError::UnknownKind(kind));
-        }
-        if payload.len() != CALIBRATION_PAYLOAD {
-            return Err(FrameError::BadLength {
-                kind,
-                len: payload.len(),
-            });
-        }
-        let mut r = Reader::new(payload);
+        let mut r = fixed_payload(kind, KIND_CALIBRATION, payload, CALIBRATION_PAYLOAD)?;
         let mut c = Calibration::default();
         for v in c.gyro_bias.iter_mut() {
             *v = f32::from(r.i16()) * UNIT;

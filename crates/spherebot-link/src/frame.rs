@@ -131,6 +131,26 @@ impl<'a> Writer<'a> {
     }
 }
 
+/// A reader over `payload` if the frame is of kind `want` with `len`
+/// bytes: a message of one kind and a fixed length.
+pub(crate) fn fixed_payload(
+    kind: u8,
+    want: u8,
+    payload: &[u8],
+    len: usize,
+) -> Result<Reader<'_>, FrameError> {
+    if kind != want {
+        return Err(FrameError::UnknownKind(kind));
+    }
+    if payload.len() != len {
+        return Err(FrameError::BadLength {
+            kind,
+            len: payload.len(),
+        });
+    }
+    Ok(Reader::new(payload))
+}
+
 /// Little-endian field reader over a payload whose length was checked.
 pub(crate) struct Reader<'a> {
     buf: &'a [u8],

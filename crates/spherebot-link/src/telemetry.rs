@@ -1,7 +1,7 @@
 //! Telemetry, robot → PC: one frame per control period.
 
 use crate::command::{read_setpoint, write_setpoint};
-use crate::frame::{FrameError, Message, Reader, Writer, FRAME_OVERHEAD, MAX_PAYLOAD};
+use crate::frame::{fixed_payload, FrameError, Message, Writer, FRAME_OVERHEAD, MAX_PAYLOAD};
 use spherebot_core::controller::Setpoint;
 
 /// Kind byte of a [`Telemetry`] frame.
@@ -137,16 +137,7 @@ impl Message for Telemetry {
     }
 
     fn read_payload(kind: u8, payload: &[u8]) -> Result<Self, FrameError> {
-        if kind != KIND_TELEMETRY {
-            return Err(FrameError::UnknownKind(kind));
-        }
-        if payload.len() != TELEMETRY_PAYLOAD {
-            return Err(FrameError::BadLength {
-                kind,
-                len: payload.len(),
-            });
-        }
-        let mut r = Reader::new(payload);
+        let mut r = fixed_payload(kind, KIND_TELEMETRY, payload, TELEMETRY_PAYLOAD)?;
         let period = r.u32();
         let mode = Mode::from_u8(r.u8()).ok_or(FrameError::BadField { kind })?;
         let faults = r.u16();

@@ -303,26 +303,33 @@ fn a_frozen_imu_fails_safe_and_recovers_on_either_plant() {
             ..Script::default()
         };
         let r = run(&elf(), s, &script).unwrap();
-        let during: Vec<_> = r
-            .telemetry
-            .iter()
-            .filter(|f| f.t > 0.57 && f.t < 0.69)
-            .collect();
-        assert!(!during.is_empty());
-        for f in during {
-            assert!(f.frame.faults & faults::IMU_FROZEN != 0, "t = {}", f.t);
-            assert_eq!(f.frame.mode, Mode::Failsafe, "t = {}", f.t);
-            assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
-        }
+        // Five bursts after the freeze, the next period's frame.
+        fails_safe_over(&r, (0.57, 0.69), faults::IMU_FROZEN);
         // Before: no false alarm from a live sensor's words.
         assert!(r
             .telemetry
             .iter()
             .filter(|f| f.t > 0.0 && f.t < 0.5)
             .all(|f| f.frame.faults & faults::IMU_FROZEN == 0));
-        let last = &r.telemetry.last().unwrap().frame;
-        assert_eq!(last.mode, Mode::Running, "faults 0x{:04X}", last.faults);
     }
+}
+
+/// Every frame within `over` (plant time, s) reports `bit`, the failsafe
+/// and the outputs off; the run ends running again.
+fn fails_safe_over(r: &Run, over: (f64, f64), bit: u16) {
+    let during: Vec<_> = r
+        .telemetry
+        .iter()
+        .filter(|f| f.t > over.0 && f.t < over.1)
+        .collect();
+    assert!(!during.is_empty());
+    for f in during {
+        assert!(f.frame.faults & bit != 0, "t = {}", f.t);
+        assert_eq!(f.frame.mode, Mode::Failsafe, "t = {}", f.t);
+        assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
+    }
+    let last = &r.telemetry.last().unwrap().frame;
+    assert_eq!(last.mode, Mode::Running, "faults 0x{:04X}", last.faults);
 }
 
 fn nack_fails_safe_and_recovers(s: &Scenario) {
@@ -331,19 +338,7 @@ fn nack_fails_safe_and_recovers(s: &Scenario) {
         ..Script::default()
     };
     let r = run(&elf(), s, &script).unwrap();
-    let during: Vec<_> = r
-        .telemetry
-        .iter()
-        .filter(|f| f.t > 0.52 && f.t < 0.69)
-        .collect();
-    assert!(!during.is_empty());
-    for f in during {
-        assert!(f.frame.faults & faults::IMU_BUS != 0, "t = {}", f.t);
-        assert_eq!(f.frame.mode, Mode::Failsafe);
-        assert_eq!((f.frame.servo_half_us, f.frame.motor_duty), (3000, 0));
-    }
-    let last = &r.telemetry.last().unwrap().frame;
-    assert_eq!(last.mode, Mode::Running, "faults 0x{:04X}", last.faults);
+    fails_safe_over(&r, (0.52, 0.69), faults::IMU_BUS);
 }
 
 /// The test-hang image's panic (SetGain 254 at 0.5 s): the panic handler
