@@ -4,7 +4,7 @@
 //! (docs/PERFORMANCE.md).
 //!
 //! Everything done at every integration step is done in lanes: the model of
-//! (14), (7) and (13) at the state (the core's own [`CoupledTerms`],
+//! (14), (7) and (13) at the state (the core's own [`CoupledTerms`](spherebot_core::plant::CoupledTerms),
 //! generic over [`spherebot_core::Lane`]), or the 3D plant's Kane's
 //! equations ([`crate::plant3d::Kane`], generic likewise) with its x1..x8,
 //! heading and tilt (`plant.rs`), the true references of (16)
