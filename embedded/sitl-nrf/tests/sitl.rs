@@ -387,16 +387,7 @@ fn the_panic_handler_turns_the_outputs_off_on_either_plant() {
             "reset {gap} s after the panic"
         );
         assert!(first.frame.faults & faults::WATCHDOG_RESET != 0);
-        // The fresh boot says why it reset.
-        let causes: Vec<ResetCause> = r.boots.iter().map(|(_, b)| b.reset).collect();
-        assert_eq!(causes.first(), Some(&ResetCause::PowerOn));
-        assert!(
-            r.boots
-                .iter()
-                .any(|(t, b)| *t > before.t && b.period == 0 && b.reset == ResetCause::Watchdog),
-            "boot frames: {:?}",
-            r.boots
-        );
+        reboot_says_watchdog(&r, before.t);
         assert_eq!(
             (first.frame.servo_half_us, first.frame.motor_duty),
             (3000, 0)
@@ -472,16 +463,7 @@ fn hang_reset(hang: &std::path::Path, s: &Scenario) {
         first.frame.period
     );
     assert!(first.frame.faults & faults::WATCHDOG_RESET != 0);
-    // The fresh boot says why it reset.
-    let causes: Vec<ResetCause> = r.boots.iter().map(|(_, b)| b.reset).collect();
-    assert_eq!(causes.first(), Some(&ResetCause::PowerOn));
-    assert!(
-        r.boots
-            .iter()
-            .any(|(t, b)| *t > before.t && b.period == 0 && b.reset == ResetCause::Watchdog),
-        "boot frames: {:?}",
-        r.boots
-    );
+    reboot_says_watchdog(&r, before.t);
     // The outputs stay off until the loop closes again, and it closes only
     // after a fresh gyro calibration (100 still periods: ≥ 1 s after the
     // boot), if the robot comes to rest within the run.
@@ -585,4 +567,18 @@ fn the_binary_writes_every_frame_to_telemetry_csv() {
     assert_eq!(rows[0][2], "Idle");
     assert_eq!(rows.last().unwrap()[2], "Running");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The boot frames: power-on first, then a fresh boot (period 0) after
+/// `after` (plant time, s) that says the watchdog reset it.
+fn reboot_says_watchdog(r: &Run, after: f64) {
+    let causes: Vec<ResetCause> = r.boots.iter().map(|(_, b)| b.reset).collect();
+    assert_eq!(causes.first(), Some(&ResetCause::PowerOn));
+    assert!(
+        r.boots
+            .iter()
+            .any(|(t, b)| *t > after && b.period == 0 && b.reset == ResetCause::Watchdog),
+        "boot frames: {:?}",
+        r.boots
+    );
 }
